@@ -1,0 +1,153 @@
+"""Configuration: defaults < TOML file < environment (RESINHR_SECTION__KEY) < explicit overrides.
+
+Each section is a pydantic model, so a wrong value is reported with its path and the reason.
+Secrets (any field whose name contains key, token, secret or password) are masked when shown.
+"""
+
+from __future__ import annotations
+
+import os
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from resinhr.core.errors import ConfigError
+
+ENV_PREFIX = "RESINHR_"
+_SECRET_WORDS = ("key", "token", "secret", "password")
+
+#: Lower-body joints held in their stance by default: NAO gestures while standing.
+DEFAULT_FORBIDDEN = (
+    "LHipYawPitch", "LHipRoll", "LHipPitch", "LKneePitch", "LAnklePitch", "LAnkleRoll",
+    "RHipYawPitch", "RHipRoll", "RHipPitch", "RKneePitch", "RAnklePitch", "RAnkleRoll",
+)  # fmt: skip
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+class RobotConfig(_Section):
+    speed_safety_factor: float = Field(
+        0.8, gt=0.0, le=1.0,
+        description="fraction of the smaller of the URDF and V6-derived no-load speeds a plan may use",
+    )  # fmt: skip
+    motion_cycle_s: float = Field(0.02, gt=0.0, le=0.1, description="ALMotion's control period")
+
+
+class VerifierConfig(_Section):
+    sample_rate_hz: float = Field(100.0, ge=10.0, le=1000.0, description="rate of the curve checks")
+    kinematic_rate_hz: float = Field(
+        50.0, ge=5.0, le=1000.0, description="rate of the self-collision and balance checks"
+    )
+    max_acceleration: float = Field(
+        80.0, gt=0.0, description="rad/s² on any joint (servo current limit; NAOqi documents none)"
+    )
+    max_jerk: float = Field(4000.0, gt=0.0, description="rad/s³ on any joint, inside a key interval")
+    forbidden_joints: tuple[str, ...] = DEFAULT_FORBIDDEN
+    forbidden_tolerance: float = Field(
+        0.005, ge=0.0, description="rad a forbidden joint may deviate from its stance"
+    )
+    pose_jump_tolerance: float = Field(
+        0.02, ge=0.0, description="rad a segment's start may differ from the previous final pose"
+    )
+    min_duration_s: float = Field(0.1, gt=0.0)
+    max_duration_s: float = Field(60.0, gt=0.0)
+    max_keys_per_joint: int = Field(2000, ge=1)
+    max_total_keys: int = Field(20000, ge=1)
+    collision_margin_m: float = Field(0.005, ge=0.0, description="clearance required between capsules")
+    balance_margin_m: float = Field(
+        0.01, ge=0.0, description="distance the CoM projection must keep inside the support polygon"
+    )
+    range_margin: float = Field(
+        0.0, ge=0.0, description="rad kept from each joint limit by the verifier"
+    )
+    repair_range_margin: float = Field(0.02, ge=0.0, description="rad repair leaves inside each limit")
+
+    @field_validator("forbidden_joints", mode="before")
+    @classmethod
+    def _split(cls, v: Any) -> Any:
+        if isinstance(v, str):
+            return tuple(s.strip() for s in v.split(",") if s.strip())
+        return v
+
+
+class ResinConfig(_Section):
+    robot: RobotConfig = RobotConfig()
+    verifier: VerifierConfig = VerifierConfig()
+
+
+def default_config_path() -> Path:
+    base = os.environ.get("XDG_CONFIG_HOME") or str(Path.home() / ".config")
+    return Path(base) / "resinhr" / "config.toml"
+
+
+def _deep_merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in extra.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = _deep_merge(out[k], v)
+        else:
+            out[k] = v
+    return out
+
+
+def _env_layer(environ: dict[str, str]) -> dict[str, Any]:
+    layer: dict[str, Any] = {}
+    for name, value in environ.items():
+        if not name.startswith(ENV_PREFIX) or "__" not in name:
+            continue
+        path = name[len(ENV_PREFIX) :].lower().split("__")
+        node = layer
+        for part in path[:-1]:
+            node = node.setdefault(part, {})
+        node[path[-1]] = value
+    return layer
+
+
+def load_config(
+    path: str | Path | None = None,
+    overrides: dict[str, Any] | None = None,
+    environ: dict[str, str] | None = None,
+) -> ResinConfig:
+    """Resolve the configuration. ``path`` None means $RESINHR_CONFIG or the user config file if any."""
+    env = dict(os.environ if environ is None else environ)
+    data: dict[str, Any] = {}
+    chosen = Path(path) if path is not None else None
+    if chosen is None and env.get("RESINHR_CONFIG"):
+        chosen = Path(env["RESINHR_CONFIG"])
+    if chosen is None and default_config_path().is_file():
+        chosen = default_config_path()
+    if chosen is not None:
+        try:
+            data = tomllib.loads(chosen.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ConfigError(f"config file {chosen} does not exist", "create it or unset RESINHR_CONFIG")
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+            raise ConfigError(f"config file {chosen} is not valid TOML: {e}", "fix the file") from None
+    data = _deep_merge(data, _env_layer(env))
+    data = _deep_merge(data, overrides or {})
+    try:
+        return ResinConfig.model_validate(data)
+    except ValidationError as e:
+        first = e.errors()[0]
+        where = ".".join(str(p) for p in first["loc"])
+        raise ConfigError(
+            f"invalid configuration value at {where}: {first['msg']}",
+            f"check the TOML file, the {ENV_PREFIX}{where.upper().replace('.', '__')} variable or the flag",
+        ) from None
+
+
+def masked_dump(config: ResinConfig) -> dict[str, Any]:
+    """The resolved config as plain data with secrets masked, for `resinhr config`."""
+
+    def mask(node: Any, key: str = "") -> Any:
+        if isinstance(node, dict):
+            return {k: mask(v, k) for k, v in node.items()}
+        if node and any(w in key.lower() for w in _SECRET_WORDS):
+            return "****"
+        return node
+
+    return mask(config.model_dump(mode="json"))

@@ -1,0 +1,46 @@
+"""One error family for everything a user can get wrong.
+
+Every error says what was wrong and what to do about it; the CLI prints ``str(error)`` as one line
+and exits with ``exit_code``. Internal bugs are not ResinErrors and keep their tracebacks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from resinhr.core.violations import Violation
+
+
+class ResinError(Exception):
+    """Base of every user-facing error. ``hint`` tells the user what to do next."""
+
+    exit_code = 2
+
+    def __init__(self, message: str, hint: str | None = None) -> None:
+        self.message = message
+        self.hint = hint
+        super().__init__(message if hint is None else f"{message} ({hint})")
+
+
+class ConfigError(ResinError):
+    """The configuration (file, environment or flags) is invalid."""
+
+
+class InputFileError(ResinError):
+    """A file the user gave cannot be read or is too large."""
+
+
+class MotionFormatError(ResinError):
+    """A motion (file, JSON or NAOqi arguments) is malformed.
+
+    ``violations`` holds the structural problems found, so that the verifier can report them the same
+    way as physical ones (a malformed LLM answer is diagnosed, not just rejected).
+    """
+
+    def __init__(
+        self, message: str, hint: str | None = None, violations: Sequence[Violation] = ()
+    ) -> None:
+        super().__init__(message, hint)
+        self.violations = list(violations)

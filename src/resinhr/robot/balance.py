@@ -1,0 +1,148 @@
+"""Whole-body centre of mass and the feet's support polygon.
+
+Link masses and CoMs are the V6 URDF's (left side; the right mirrors y). The support polygon is the
+convex hull of the feet's force sensors (FSRs): the CoP can only be measured, and so only trusted,
+inside them, which makes it a conservative stand-in for the sole outline. The ground plane is the
+left sole's frame (both feet flat in a stance).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from resinhr.robot.body import facts
+from resinhr.robot.kinematics import ChainFrames, all_chain_frames
+
+_FRAME_OF_LINK = {
+    "Neck": "HeadYaw", "Head": "HeadPitch",
+    "Shoulder": "ShoulderPitch", "Biceps": "ShoulderRoll", "Elbow": "ElbowYaw",
+    "ForeArm": "ElbowRoll", "Hand": "WristYaw",
+    "Pelvis": "HipYawPitch", "Hip": "HipRoll", "Thigh": "HipPitch", "Tibia": "KneePitch",
+    "Ankle": "AnklePitch", "Foot": "AnkleRoll",
+}  # fmt: skip
+
+
+def _mass_table() -> list[tuple[str | None, float, np.ndarray]]:
+    """(frame joint or None for the torso, mass kg, local CoM m) for every link, both sides."""
+    table: list[tuple[str | None, float, np.ndarray]] = []
+    for link, (mass, com) in facts()["masses_kg_com_m"].items():
+        com = np.asarray(com, dtype=float)
+        if link == "Torso":
+            table.append((None, mass, com))
+            continue
+        joint = _FRAME_OF_LINK[link]
+        if joint.startswith("Head"):
+            table.append((joint, mass, com))
+        else:
+            table.append(("L" + joint, mass, com))
+            table.append(("R" + joint, mass, com * np.array([1.0, -1.0, 1.0])))
+    return table
+
+
+MASS_TABLE = _mass_table()
+TOTAL_MASS = float(sum(m for _, m, _ in MASS_TABLE))
+
+
+def _frames_by_joint(frames: Mapping[str, ChainFrames]) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    pos: dict[str, np.ndarray] = {}
+    rot: dict[str, np.ndarray] = {}
+    for cf in frames.values():
+        pos.update(cf.positions)
+        rot.update(cf.rotations)
+    return pos, rot
+
+
+def com_from_frames(frames: Mapping[str, ChainFrames], n: int) -> np.ndarray:
+    """Whole-body CoM (n, 3) in the torso frame from precomputed chain frames (chains may have N=1)."""
+    pos, rot = _frames_by_joint(frames)
+    acc = np.zeros((n, 3))
+    for joint, mass, com in MASS_TABLE:
+        if joint is None:
+            acc = acc + mass * com
+        else:
+            acc = acc + mass * (pos[joint] + rot[joint] @ com)
+    return acc / TOTAL_MASS
+
+
+def center_of_mass(angles: Mapping[str, object]) -> np.ndarray:
+    """Whole-body CoM in metres, torso frame; (3,) for scalar angles, (N, 3) for arrays."""
+    frames, n, scalar = all_chain_frames(angles)
+    com = com_from_frames(frames, n)
+    return com[0] if scalar else com
+
+
+def _fsr_points(side: str) -> np.ndarray:
+    pts = []
+    for _name, (x, y) in facts()["fsr_mm_from_ankle"].items():
+        pts.append((x * 1e-3, (y if side == "L" else -y) * 1e-3))
+    return np.array(pts)
+
+
+_FSR = {"L": _fsr_points("L"), "R": _fsr_points("R")}
+
+
+def _convex_hull_2d(points: np.ndarray) -> np.ndarray:
+    """Counter-clockwise hull (Andrew's monotone chain); small point sets, no degenerate input."""
+    pts = sorted(map(tuple, points))
+
+    def cross(o: tuple, a: tuple, b: tuple) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list[tuple] = []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    upper: list[tuple] = []
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+@dataclass(frozen=True)
+class SupportState:
+    """CoM ground projection and the support polygon in ground coordinates (x forward, y left, m)."""
+
+    com_xy: np.ndarray  # (N, 2)
+    polygon: np.ndarray  # (K, 2) counter-clockwise, shared by all frames (the feet do not move)
+    margin: np.ndarray  # (N,) signed distance of the CoM projection inside the polygon (negative = out)
+
+
+def _signed_inside_distance(polygon: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """Distance to the nearest edge, positive inside a CCW convex polygon, negative outside."""
+    a = polygon
+    b = np.roll(polygon, -1, axis=0)
+    edge = b - a
+    normal = np.stack([-edge[:, 1], edge[:, 0]], axis=1)  # inward for CCW
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    d = np.einsum("nkj,kj->nk", xy[:, None, :] - a[None], normal)
+    return d.min(axis=1)
+
+
+def support_state(frames: Mapping[str, ChainFrames], n: int) -> SupportState:
+    """Project the CoM onto the ground plane and measure it against the feet's support polygon.
+
+    The leg chains must be still (N=1): the polygon is built once. Moving legs are forbidden for
+    gestures; a caller with moving legs evaluates frame by frame.
+    """
+    com = com_from_frames(frames, n)
+    lleg, rleg = frames["LLeg"], frames["RLeg"]
+    origin = lleg.positions["LSole"][0]
+    ground = lleg.rotations["LAnkleRoll"][0]  # columns: ground x, y, z in torso coordinates
+    pts = []
+    for side, leg in (("L", lleg), ("R", rleg)):
+        ankle = leg.positions[f"{side}AnkleRoll"][0]
+        rot = leg.rotations[f"{side}AnkleRoll"][0]
+        sole_z = leg.positions[f"{side}Sole"][0] - ankle
+        for x, y in _FSR[side]:
+            pts.append(ankle + rot @ np.array([x, y, 0.0]) + sole_z)
+    pts_g = (np.array(pts) - origin) @ ground  # into ground coordinates
+    polygon = _convex_hull_2d(pts_g[:, :2])
+    com_g = (com - origin) @ ground
+    xy = com_g[:, :2]
+    return SupportState(xy, polygon, _signed_inside_distance(polygon, xy))
