@@ -1,0 +1,61 @@
+"""Entry point of the `resinhr` command.
+
+Command modules each expose ``register(app)``; bad input surfaces as a ResinError, printed as one
+line on stderr with its exit code, never as a traceback.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+from rich.console import Console
+
+from resinhr.core.errors import ResinError
+
+app = typer.Typer(
+    name="resinhr",
+    help="Emotion-aware, speech-synchronized gestures for NAO V6 (ReSIn-HR).",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+err_console = Console(stderr=True, highlight=False)
+
+
+def _register_all() -> None:
+    from resinhr.cli import config_cmd
+
+    for module in (config_cmd,):
+        module.register(app)
+
+
+_register_all()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; returns the exit code (0 ok, 1 a negative verdict, 2 bad input)."""
+    try:
+        app(args=argv, standalone_mode=False)
+    except ResinError as e:
+        err_console.print(f"resinhr: error: {e}", soft_wrap=True)
+        return e.exit_code
+    except typer.Exit as e:
+        return int(e.exit_code or 0)
+    except KeyboardInterrupt:
+        err_console.print("resinhr: interrupted")
+        return 130
+    except Exception as e:  # click's usage errors
+        import click
+
+        if isinstance(e, click.exceptions.ClickException):
+            e.show()
+            return e.exit_code
+        if isinstance(e, click.exceptions.Abort):
+            return 130
+        raise
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
