@@ -33,27 +33,24 @@ def _register_all() -> None:
 _register_all()
 
 
+@app.callback()
+def _root() -> None:
+    """Emotion-aware, speech-synchronized gestures for NAO V6 (ReSIn-HR)."""
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the CLI; returns the exit code (0 ok, 1 a negative verdict, 2 bad input)."""
+    """Run the CLI; returns the exit code (0 ok, 1 a negative verdict, 2 bad input or usage)."""
     try:
-        app(args=argv, standalone_mode=False)
+        app(args=argv, prog_name="resinhr")
     except ResinError as e:
         err_console.print(f"resinhr: error: {e}", soft_wrap=True)
         return e.exit_code
-    except typer.Exit as e:
-        return int(e.exit_code or 0)
+    except SystemExit as e:  # typer's own exit: usage errors (2), --help (0), typer.Exit(code)
+        code = e.code
+        return code if isinstance(code, int) else (0 if code is None else 2)
     except KeyboardInterrupt:
         err_console.print("resinhr: interrupted")
         return 130
-    except Exception as e:  # click's usage errors
-        import click
-
-        if isinstance(e, click.exceptions.ClickException):
-            e.show()
-            return e.exit_code
-        if isinstance(e, click.exceptions.Abort):
-            return 130
-        raise
     return 0
 
 
