@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from resinhr.robot.body import facts
-from resinhr.robot.kinematics import ChainFrames, all_chain_frames
+from resinhr.robot.kinematics import CHAINS, ChainFrames, all_chain_frames, local_point
 
 _FRAME_OF_LINK = {
     "Neck": "HeadYaw", "Head": "HeadPitch",
@@ -44,27 +44,42 @@ def _mass_table() -> list[tuple[str | None, float, np.ndarray]]:
 
 MASS_TABLE = _mass_table()
 TOTAL_MASS = float(sum(m for _, m, _ in MASS_TABLE))
+_TORSO_MOMENT = sum((m * c for j, m, c in MASS_TABLE if j is None), np.zeros(3))
 
 
-def _frames_by_joint(frames: Mapping[str, ChainFrames]) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
-    pos: dict[str, np.ndarray] = {}
-    rot: dict[str, np.ndarray] = {}
-    for cf in frames.values():
-        pos.update(cf.positions)
-        rot.update(cf.rotations)
-    return pos, rot
+def _masses_by_chain() -> dict[str, list[tuple[str, float, np.ndarray]]]:
+    owner = {s.joint: c.name for c in CHAINS for s in c.steps}
+    out: dict[str, list[tuple[str, float, np.ndarray]]] = {}
+    for joint, mass, com in MASS_TABLE:
+        if joint is not None:
+            out.setdefault(owner[joint], []).append((joint, mass, com))
+    return out
+
+
+_MASSES_BY_CHAIN = _masses_by_chain()
+
+
+def _chain_moment(chain: str, cf: ChainFrames) -> np.ndarray:
+    """Σ mass · CoM (3, N) of the links a chain carries."""
+    acc: np.ndarray | float = 0.0
+    for joint, mass, com in _MASSES_BY_CHAIN.get(chain, ()):
+        acc = acc + mass * local_point(cf.positions[joint], cf.rotations[joint], com)
+    return np.asarray(acc)
 
 
 def com_from_frames(frames: Mapping[str, ChainFrames], n: int) -> np.ndarray:
-    """Whole-body CoM (n, 3) in the torso frame from precomputed chain frames (chains may have N=1)."""
-    pos, rot = _frames_by_joint(frames)
-    acc = np.zeros((n, 3))
-    for joint, mass, com in MASS_TABLE:
-        if joint is None:
-            acc = acc + mass * com
-        else:
-            acc = acc + mass * (pos[joint] + rot[joint] @ com)
-    return acc / TOTAL_MASS
+    """Whole-body CoM (n, 3) in the torso frame from chain frames (a still chain may have N=1).
+
+    A chain's mass moment is kept on its ChainFrames, so a still chain shared between calls (the
+    legs in a stance) is summed once.
+    """
+    acc = np.broadcast_to(_TORSO_MOMENT[:, None], (3, n))
+    for name, cf in frames.items():
+        moment = cf.cache.get("mass_moment")
+        if moment is None:
+            moment = cf.cache["mass_moment"] = _chain_moment(name, cf)
+        acc = acc + moment
+    return (acc / TOTAL_MASS).T
 
 
 def center_of_mass(angles: Mapping[str, object]) -> np.ndarray:
@@ -124,25 +139,47 @@ def _signed_inside_distance(polygon: np.ndarray, xy: np.ndarray) -> np.ndarray:
     return d.min(axis=1)
 
 
-def support_state(frames: Mapping[str, ChainFrames], n: int) -> SupportState:
-    """Project the CoM onto the ground plane and measure it against the feet's support polygon.
+@dataclass(frozen=True)
+class SupportPolygon:
+    """The feet's support polygon in ground coordinates and the ground frame in torso coordinates."""
 
-    The leg chains must be still (N=1): the polygon is built once. Moving legs are forbidden for
-    gestures; a caller with moving legs evaluates frame by frame.
-    """
-    com = com_from_frames(frames, n)
-    lleg, rleg = frames["LLeg"], frames["RLeg"]
-    origin = lleg.positions["LSole"][0]
-    ground = lleg.rotations["LAnkleRoll"][0]  # columns: ground x, y, z in torso coordinates
+    origin: np.ndarray  # (3,) left sole
+    ground: np.ndarray  # (3, 3) columns: ground x, y, z axes
+    polygon: np.ndarray  # (K, 2) counter-clockwise
+
+
+def support_polygon(lleg: ChainFrames, rleg: ChainFrames, frame: int = 0) -> SupportPolygon:
+    """Support polygon of the feet in one frame of the leg chains."""
+
+    def axes(cf: ChainFrames, joint: str) -> np.ndarray:
+        return np.stack([c[:, frame] if c.shape[-1] > 1 else c[:, 0] for c in cf.rotations[joint]], axis=1)
+
+    def pos(cf: ChainFrames, name: str) -> np.ndarray:
+        p = cf.positions[name]
+        return p[:, frame] if p.shape[-1] > 1 else p[:, 0]
+
+    origin = pos(lleg, "LSole")
+    ground = axes(lleg, "LAnkleRoll")
     pts = []
     for side, leg in (("L", lleg), ("R", rleg)):
-        ankle = leg.positions[f"{side}AnkleRoll"][0]
-        rot = leg.rotations[f"{side}AnkleRoll"][0]
-        sole_z = leg.positions[f"{side}Sole"][0] - ankle
+        ankle = pos(leg, f"{side}AnkleRoll")
+        rot = axes(leg, f"{side}AnkleRoll")
+        sole_z = pos(leg, f"{side}Sole") - ankle
         for x, y in _FSR[side]:
             pts.append(ankle + rot @ np.array([x, y, 0.0]) + sole_z)
-    pts_g = (np.array(pts) - origin) @ ground  # into ground coordinates
-    polygon = _convex_hull_2d(pts_g[:, :2])
-    com_g = (com - origin) @ ground
-    xy = com_g[:, :2]
-    return SupportState(xy, polygon, _signed_inside_distance(polygon, xy))
+    pts_g = (np.array(pts) - origin) @ ground
+    return SupportPolygon(origin, ground, _convex_hull_2d(pts_g[:, :2]))
+
+
+def support_state(
+    frames: Mapping[str, ChainFrames], n: int, polygon: SupportPolygon | None = None
+) -> SupportState:
+    """Project the CoM onto the ground plane and measure it against the feet's support polygon.
+
+    With still legs (N=1 leg chains) one polygon serves every frame; pass ``polygon`` to reuse one.
+    Moving legs are forbidden for gestures; a caller with moving legs evaluates frame by frame.
+    """
+    com = com_from_frames(frames, n)
+    sp = polygon or support_polygon(frames["LLeg"], frames["RLeg"])
+    xy = ((com - sp.origin) @ sp.ground)[:, :2]
+    return SupportState(xy, sp.polygon, _signed_inside_distance(sp.polygon, xy))

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from resinhr.robot.kinematics import ChainFrames
+from resinhr.robot.kinematics import ChainFrames, local_point
 
 
 @dataclass(frozen=True)
@@ -69,42 +69,36 @@ def _pairs() -> tuple[tuple[str, str], ...]:
 COLLISION_PAIRS = _pairs()
 
 
-def _point(frames: Mapping[str, ChainFrames], frame: str, offset: tuple[float, float, float], n: int) -> np.ndarray:
-    off = np.asarray(offset, dtype=float)
+def _point(points: Mapping[str, np.ndarray], axes: Mapping[str, tuple], frame: str,
+           offset: tuple[float, float, float]) -> np.ndarray:  # fmt: skip
     if frame == "Torso":
-        return np.broadcast_to(off, (n, 3))
-    for cf in frames.values():
-        if frame in cf.positions:
-            p = cf.positions[frame]
-            if frame in cf.rotations and off.any():
-                p = p + cf.rotations[frame] @ off
-            return np.broadcast_to(p, (n, 3))
-    raise KeyError(frame)
+        return np.asarray(offset, dtype=float)[:, None]
+    if any(offset):
+        return local_point(points[frame], axes[frame], offset)
+    return points[frame]
 
 
 def segment_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:
-    """Closest distance between segments p1-q1 and p2-q2, vectorised over rows (Ericson, 5.1.9)."""
+    """Closest distance between segments p1-q1 and p2-q2, vectorised over columns ((3, M) each)."""
     d1 = q1 - p1
     d2 = q2 - p2
     r = p1 - p2
-    a = np.einsum("ij,ij->i", d1, d1)
-    e = np.einsum("ij,ij->i", d2, d2)
-    f = np.einsum("ij,ij->i", d2, r)
-    c = np.einsum("ij,ij->i", d1, r)
-    b = np.einsum("ij,ij->i", d1, d2)
-    denom = a * e - b * b
+    a = (d1 * d1).sum(axis=0)
+    e = (d2 * d2).sum(axis=0)
+    f = (d2 * r).sum(axis=0)
+    c = (d1 * r).sum(axis=0)
+    b = (d1 * d2).sum(axis=0)
     eps = 1e-12
+    a_safe = np.where(a > eps, a, 1.0)
+    e_safe = np.where(e > eps, e, 1.0)
+    denom = a * e - b * b
     s = np.where(denom > eps, np.clip((b * f - c * e) / np.where(denom > eps, denom, 1.0), 0.0, 1.0), 0.0)
-    t = (b * s + f) / np.where(e > eps, e, 1.0)
-    # clamp t, then recompute s for the clamped t
-    t_low = t < 0.0
-    t_high = t > 1.0
-    s = np.where(t_low, np.clip(-c / np.where(a > eps, a, 1.0), 0.0, 1.0), s)
-    s = np.where(t_high, np.clip((b - c) / np.where(a > eps, a, 1.0), 0.0, 1.0), s)
+    t = (b * s + f) / e_safe
+    # clamp t to the segment, then recompute s for the clamped t
+    s = np.where(t < 0.0, np.clip(-c / a_safe, 0.0, 1.0), np.where(t > 1.0, np.clip((b - c) / a_safe, 0.0, 1.0), s))
     t = np.clip(t, 0.0, 1.0)
-    c1 = p1 + d1 * s[:, None]
-    c2 = p2 + d2 * t[:, None]
-    return np.linalg.norm(c1 - c2, axis=1)
+    diff = (p1 + d1 * s) - (p2 + d2 * t)
+    return np.sqrt((diff * diff).sum(axis=0))
 
 
 @dataclass(frozen=True)
@@ -114,28 +108,54 @@ class PairClearance:
     clearance: np.ndarray  # (N,) surface-to-surface distance in metres, negative when interpenetrating
 
 
+def clearance_matrix(
+    frames: Mapping[str, ChainFrames],
+    n: int,
+    pairs: tuple[tuple[str, str], ...] = COLLISION_PAIRS,
+    far: float = 0.05,
+) -> np.ndarray:
+    """Surface distance (m) of every capsule pair (rows) in every frame (columns).
+
+    Pairs whose swept bounding boxes stay more than ``far`` apart are not measured: their clearance
+    is reported as ``far``, a lower bound, which is all a margin check needs.
+    """
+    names = sorted({x for pair in pairs for x in pair})
+    pos = {k: i for i, k in enumerate(names)}
+    points: dict[str, np.ndarray] = {}
+    axes: dict[str, tuple] = {}
+    for cf in frames.values():
+        points.update(cf.positions)
+        axes.update(cf.rotations)
+    E = np.empty((len(names), 2, 3, n))
+    radius = np.empty(len(names))
+    for i, name in enumerate(names):
+        c = CAPSULE_BY_NAME[name]
+        E[i, 0] = _point(points, axes, c.a_frame, c.a_offset)
+        E[i, 1] = _point(points, axes, c.b_frame, c.b_offset)
+        radius[i] = c.radius
+    lo = E.min(axis=(1, 3)) - radius[:, None]
+    hi = E.max(axis=(1, 3)) + radius[:, None]
+    A = np.array([pos[a] for a, _ in pairs])
+    B = np.array([pos[b] for _, b in pairs])
+    near = np.flatnonzero(np.all(lo[A] <= hi[B] + far, axis=1) & np.all(lo[B] <= hi[A] + far, axis=1))
+    out = np.full((len(pairs), n), far)
+    if len(near):
+        a, b = A[near], B[near]
+
+        def flat(x: np.ndarray) -> np.ndarray:  # (M, 3, n) -> (3, M*n)
+            return x.transpose(1, 0, 2).reshape(3, -1)
+
+        d = segment_distance(flat(E[a, 0]), flat(E[a, 1]), flat(E[b, 0]), flat(E[b, 1]))
+        out[near] = d.reshape(len(near), n) - (radius[a] + radius[b])[:, None]
+    return out
+
+
 def clearances(
-    frames: Mapping[str, ChainFrames], n: int, pairs: tuple[tuple[str, str], ...] = COLLISION_PAIRS
+    frames: Mapping[str, ChainFrames],
+    n: int,
+    pairs: tuple[tuple[str, str], ...] = COLLISION_PAIRS,
+    far: float = 0.05,
 ) -> list[PairClearance]:
-    """Surface distance of every checked capsule pair for N frames."""
-    cache: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-
-    def seg(name: str) -> tuple[np.ndarray, np.ndarray]:
-        if name not in cache:
-            c = CAPSULE_BY_NAME[name]
-            cache[name] = (_point(frames, c.a_frame, c.a_offset, n), _point(frames, c.b_frame, c.b_offset, n))
-        return cache[name]
-
-    # one vectorised distance call for all pairs
-    P1, Q1, P2, Q2, R = [], [], [], [], []
-    for a, b in pairs:
-        pa, qa = seg(a)
-        pb, qb = seg(b)
-        P1.append(pa)
-        Q1.append(qa)
-        P2.append(pb)
-        Q2.append(qb)
-        R.append(CAPSULE_BY_NAME[a].radius + CAPSULE_BY_NAME[b].radius)
-    d = segment_distance(np.concatenate(P1), np.concatenate(Q1), np.concatenate(P2), np.concatenate(Q2))
-    d = d.reshape(len(pairs), n) - np.asarray(R)[:, None]
-    return [PairClearance(a, b, d[i]) for i, (a, b) in enumerate(pairs)]
+    """Surface distance of every checked capsule pair for N frames (see ``clearance_matrix``)."""
+    m = clearance_matrix(frames, n, pairs, far)
+    return [PairClearance(a, b, m[i]) for i, (a, b) in enumerate(pairs)]

@@ -7,8 +7,9 @@ so that a caller can evaluate a chain that does not move once and broadcast it.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -66,51 +67,109 @@ CHAIN_BY_NAME: dict[str, Chain] = {c.name: c for c in CHAINS}
 GEOMETRY_FREE_JOINTS = ("LHand", "RHand")
 
 
-def _rotate(R: np.ndarray, axis: tuple[float, float, float] | str, q: np.ndarray) -> np.ndarray:
-    """R @ Rot(axis, q) for stacks of frames; principal axes combine columns instead of matmul."""
-    c = np.cos(q)[:, None]
-    s = np.sin(q)[:, None]
-    c0, c1, c2 = R[:, :, 0], R[:, :, 1], R[:, :, 2]
+def _rotate(
+    c0: np.ndarray, c1: np.ndarray, c2: np.ndarray, axis: tuple[float, float, float] | str, q: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Columns of R @ Rot(axis, q) from the columns of R, for stacks of frames ((3, N) each).
+
+    Frames run along the last axis so that numpy's inner loops are long; working on columns avoids a
+    3x3 matmul per frame for the principal axes.
+    """
+    c = np.cos(q)
+    s = np.sin(q)
     if axis == "z":
-        cols = (c * c0 + s * c1, c * c1 - s * c0, c2)
-    elif axis == "y":
-        cols = (c * c0 - s * c2, c1, s * c0 + c * c2)
-    elif axis == "x":
-        cols = (c0, c * c1 + s * c2, c * c2 - s * c1)
-    else:
-        k = np.asarray(axis, dtype=float)
-        K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-        cq = c[:, :, None]
-        sq = s[:, :, None]
-        rot = np.eye(3)[None] + sq * K[None] + (1.0 - cq) * (K @ K)[None]
-        return R @ rot
-    return np.stack(cols, axis=2)
+        return c * c0 + s * c1, c * c1 - s * c0, c2
+    if axis == "y":
+        return c * c0 - s * c2, c1, s * c0 + c * c2
+    if axis == "x":
+        return c0, c * c1 + s * c2, c * c2 - s * c1
+    # Rodrigues about a unit axis k: Rot = cos·I + sin·[k]x + (1 - cos)·k kᵀ; new column j is
+    # Σ_i Rot[i, j]·c_i
+    k = np.asarray(axis, dtype=float)
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    kk = np.outer(k, k)
+    cols = (c0, c1, c2)
+    out = []
+    for j in range(3):
+        acc = None
+        for i in range(3):
+            coef = c * float(i == j) + s * K[i, j] + (1.0 - c) * kk[i, j]
+            term = coef * cols[i]
+            acc = term if acc is None else acc + term
+        out.append(acc)
+    return out[0], out[1], out[2]
 
 
 @dataclass
 class ChainFrames:
-    """Joint origins and orientations of one chain for N frames (N may be 1 for a still chain)."""
+    """Joint origins (3, N) and orientations of one chain for N frames.
 
-    positions: dict[str, np.ndarray]  # name -> (N, 3)
-    rotations: dict[str, np.ndarray]  # joint name -> (N, 3, 3)
+    An orientation is kept as its three columns (each (3, N)): the joint frame's x, y and z axes in
+    torso coordinates. N may be 1 for a chain that does not move; consumers broadcast it.
+    """
+
+    positions: dict[str, np.ndarray]
+    rotations: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
+    #: derived quantities that consumers compute once per frames object (e.g. the mass moment)
+    cache: dict[str, Any] = field(default_factory=dict)
 
 
 def chain_frames(chain: Chain, angles: Mapping[str, np.ndarray], n: int) -> ChainFrames:
     """Evaluate one chain. ``angles`` maps its joint names to (n,) arrays."""
-    R = np.broadcast_to(np.eye(3), (n, 3, 3))
-    p = np.zeros((n, 3))
-    positions: dict[str, np.ndarray] = {}
-    rotations: dict[str, np.ndarray] = {}
-    for step in chain.steps:
-        if any(step.offset):
-            p = p + R @ np.asarray(step.offset)
-        q = np.broadcast_to(np.asarray(angles[step.joint], dtype=float), (n,))
-        R = _rotate(R, step.axis, q)
-        positions[step.joint] = p
-        rotations[step.joint] = R
-    if chain.tip_name is not None:
-        positions[chain.tip_name] = p + R @ np.asarray(chain.tip_offset)
-    return ChainFrames(positions, rotations)
+    return stacked_chain_frames((chain,), (angles,), n)[0]
+
+
+def stacked_chain_frames(
+    chains: Sequence[Chain], angles: Sequence[Mapping[str, np.ndarray]], n: int
+) -> list[ChainFrames]:
+    """Evaluate chains that share their axes (the left and right arm) in one pass, frames stacked."""
+    C = len(chains)
+    steps = chains[0].steps
+    for ch in chains[1:]:
+        if len(ch.steps) != len(steps) or any(a.axis != b.axis for a, b in zip(ch.steps, steps, strict=True)):
+            raise ValueError(f"chains {chains[0].name} and {ch.name} do not share their axes")
+    rows = C * n
+    eye = np.eye(3)
+    c0, c1, c2 = (np.repeat(eye[:, i : i + 1], rows, axis=1) for i in range(3))
+    p = np.zeros((3, rows))
+
+    def offset_row(values: list[float]) -> np.ndarray | float:
+        if all(v == values[0] for v in values):
+            return values[0]
+        return np.repeat(np.asarray(values), n)
+
+    positions: list[dict[str, np.ndarray]] = [{} for _ in chains]
+    rotations: list[dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]] = [{} for _ in chains]
+    for k, step in enumerate(steps):
+        for axis_i, col in ((0, c0), (1, c1), (2, c2)):
+            o = offset_row([ch.steps[k].offset[axis_i] for ch in chains])
+            if not (isinstance(o, float) and o == 0.0):
+                p = p + o * col
+        if C > 1:
+            q = np.concatenate([np.broadcast_to(np.asarray(a[ch.steps[k].joint], dtype=float), (n,))
+                                for ch, a in zip(chains, angles, strict=True)])  # fmt: skip
+        else:
+            q = np.broadcast_to(np.asarray(angles[0][step.joint], dtype=float), (n,))
+        c0, c1, c2 = _rotate(c0, c1, c2, step.axis, q)
+        for i, ch in enumerate(chains):
+            name = ch.steps[k].joint
+            sl = slice(i * n, (i + 1) * n)
+            positions[i][name] = p[:, sl]
+            rotations[i][name] = (c0[:, sl], c1[:, sl], c2[:, sl])
+    for i, ch in enumerate(chains):
+        if ch.tip_name is not None:
+            tx, ty, tz = ch.tip_offset
+            sl = slice(i * n, (i + 1) * n)
+            positions[i][ch.tip_name] = p[:, sl] + tx * c0[:, sl] + ty * c1[:, sl] + tz * c2[:, sl]
+    return [ChainFrames(positions[i], rotations[i]) for i in range(C)]
+
+
+def local_point(
+    origin: np.ndarray, axes: tuple[np.ndarray, np.ndarray, np.ndarray], offset: Sequence[float]
+) -> np.ndarray:
+    """A point fixed in a joint frame, (3, N), from the frame's origin and axes."""
+    ox, oy, oz = offset
+    return origin + ox * axes[0] + oy * axes[1] + oz * axes[2]
 
 
 def _as_columns(angles: Mapping[str, object]) -> tuple[dict[str, np.ndarray], int, bool]:
@@ -129,12 +188,22 @@ def _as_columns(angles: Mapping[str, object]) -> tuple[dict[str, np.ndarray], in
 
 def all_chain_frames(angles: Mapping[str, object]) -> tuple[dict[str, ChainFrames], int, bool]:
     """Frames of every chain; joints missing from ``angles`` take 0 (the zero pose)."""
-    cols, n, scalar = _as_columns(angles)
+    from resinhr.robot.body import NaoBody
+
+    cols, n, scalar = _as_columns(NaoBody.couple_hip_yaw_pitch(dict(angles)))
+    zeros = np.zeros(n)
+
+    def needed(chain: Chain) -> dict[str, np.ndarray]:
+        return {s.joint: cols.get(s.joint, zeros) for s in chain.steps}
+
     out: dict[str, ChainFrames] = {}
+    arms = (CHAIN_BY_NAME["LArm"], CHAIN_BY_NAME["RArm"])
+    for chain, cf in zip(arms, stacked_chain_frames(arms, [needed(c) for c in arms], n), strict=True):
+        out[chain.name] = cf
     for chain in CHAINS:
-        needed = {s.joint: cols.get(s.joint, np.zeros(n)) for s in chain.steps}
-        out[chain.name] = chain_frames(chain, needed, n)
-    return out, n, scalar
+        if chain.name not in out:
+            out[chain.name] = chain_frames(chain, needed(chain), n)
+    return {c.name: out[c.name] for c in CHAINS}, n, scalar
 
 
 def forward_kinematics(angles: Mapping[str, object]) -> dict[str, np.ndarray]:
@@ -153,7 +222,8 @@ def forward_kinematics(angles: Mapping[str, object]) -> dict[str, np.ndarray]:
     frames, _n, scalar = all_chain_frames(angles)
     result: dict[str, np.ndarray] = {}
     for cf in frames.values():
-        result.update(cf.positions)
+        for name, pos in cf.positions.items():
+            result[name] = pos.T
     result["LHand"] = result["LWristYaw"]
     result["RHand"] = result["RWristYaw"]
     if scalar:
