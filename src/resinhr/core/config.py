@@ -20,9 +20,19 @@ _SECRET_WORDS = ("key", "token", "secret", "password")
 
 #: Lower-body joints held in their stance by default: NAO gestures while standing.
 DEFAULT_FORBIDDEN = (
-    "LHipYawPitch", "LHipRoll", "LHipPitch", "LKneePitch", "LAnklePitch", "LAnkleRoll",
-    "RHipYawPitch", "RHipRoll", "RHipPitch", "RKneePitch", "RAnklePitch", "RAnkleRoll",
-)  # fmt: skip
+    "LHipYawPitch",
+    "LHipRoll",
+    "LHipPitch",
+    "LKneePitch",
+    "LAnklePitch",
+    "LAnkleRoll",
+    "RHipYawPitch",
+    "RHipRoll",
+    "RHipPitch",
+    "RKneePitch",
+    "RAnklePitch",
+    "RAnkleRoll",
+)
 
 
 class _Section(BaseModel):
@@ -31,9 +41,11 @@ class _Section(BaseModel):
 
 class RobotConfig(_Section):
     speed_safety_factor: float = Field(
-        0.8, gt=0.0, le=1.0,
+        0.8,
+        gt=0.0,
+        le=1.0,
         description="fraction of the smaller of the URDF and V6-derived no-load speeds a plan may use",
-    )  # fmt: skip
+    )
     motion_cycle_s: float = Field(0.02, gt=0.0, le=0.1, description="ALMotion's control period")
 
 
@@ -47,9 +59,7 @@ class VerifierConfig(_Section):
     )
     max_jerk: float = Field(4000.0, gt=0.0, description="rad/s³ on any joint, inside a key interval")
     forbidden_joints: tuple[str, ...] = DEFAULT_FORBIDDEN
-    forbidden_tolerance: float = Field(
-        0.005, ge=0.0, description="rad a forbidden joint may deviate from its stance"
-    )
+    forbidden_tolerance: float = Field(0.005, ge=0.0, description="rad a forbidden joint may deviate from its stance")
     pose_jump_tolerance: float = Field(
         0.02, ge=0.0, description="rad a segment's start may differ from the previous final pose"
     )
@@ -61,9 +71,7 @@ class VerifierConfig(_Section):
     balance_margin_m: float = Field(
         0.01, ge=0.0, description="distance the CoM projection must keep inside the support polygon"
     )
-    range_margin: float = Field(
-        0.0, ge=0.0, description="rad kept from each joint limit by the verifier"
-    )
+    range_margin: float = Field(0.0, ge=0.0, description="rad kept from each joint limit by the verifier")
     repair_range_margin: float = Field(0.02, ge=0.0, description="rad repair leaves inside each limit")
 
     @field_validator("forbidden_joints", mode="before")
@@ -124,7 +132,7 @@ def load_config(
         try:
             data = tomllib.loads(chosen.read_text(encoding="utf-8"))
         except FileNotFoundError:
-            raise ConfigError(f"config file {chosen} does not exist", "create it or unset RESINHR_CONFIG")
+            raise ConfigError(f"config file {chosen} does not exist", "create it or unset RESINHR_CONFIG") from None
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
             raise ConfigError(f"config file {chosen} is not valid TOML: {e}", "fix the file") from None
     data = _deep_merge(data, _env_layer(env))

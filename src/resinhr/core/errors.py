@@ -39,8 +39,6 @@ class MotionFormatError(ResinError):
     way as physical ones (a malformed LLM answer is diagnosed, not just rejected).
     """
 
-    def __init__(
-        self, message: str, hint: str | None = None, violations: Sequence[Violation] = ()
-    ) -> None:
+    def __init__(self, message: str, hint: str | None = None, violations: Sequence[Violation] = ()) -> None:
         super().__init__(message, hint)
         self.violations = list(violations)

@@ -26,7 +26,9 @@ _BERNSTEIN_TO_POWER = np.array(
 MIN_HANDLE_SHARE = 0.01
 
 
-def sanitize_time_handles(interval: np.ndarray, right_dt: np.ndarray, left_dt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def sanitize_time_handles(
+    interval: np.ndarray, right_dt: np.ndarray, left_dt: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Time handles that keep t(u) monotone: each within [1 %, 99 %] of the interval, sum ≤ 99 %."""
     r = np.clip(right_dt, MIN_HANDLE_SHARE * interval, 0.99 * interval)
     l_ = np.clip(-left_dt, MIN_HANDLE_SHARE * interval, 0.99 * interval)
@@ -56,9 +58,13 @@ class CurveSet:
 
     @classmethod
     def build(
-        cls, joints: tuple[str, ...], times: np.ndarray, angles: np.ndarray, handles: np.ndarray,
+        cls,
+        joints: tuple[str, ...],
+        times: np.ndarray,
+        angles: np.ndarray,
+        handles: np.ndarray,
         starts: np.ndarray,
-    ) -> CurveSet:  # fmt: skip
+    ) -> CurveSet:
         """Curves from concatenated points (each curve's t = 0 start, then its keys) and handles.
 
         ``starts`` holds the index of each curve's first point plus the total number of points.
@@ -233,7 +239,7 @@ class CurveSet:
         other segments are sampled at ``samples_nonlinear`` values of u.
         """
         S = len(self.ca)
-        p0, p1, p2, p3 = self.poly
+        _p0, p1, p2, p3 = self.poly
         dur = self.t1 - self.t0
         with np.errstate(divide="ignore", invalid="ignore"):
             tv = np.where(np.abs(p3) > 1e-300, -p2 / (3.0 * p3), 0.0)

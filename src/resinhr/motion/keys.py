@@ -78,9 +78,7 @@ def parse_triple(
 
     if isinstance(names, str):
         names, times, keys = [names], [times], [keys]
-    if not isinstance(names, list | tuple) or not isinstance(times, list | tuple) or not isinstance(
-        keys, list | tuple
-    ):
+    if not isinstance(names, list | tuple) or not isinstance(times, list | tuple) or not isinstance(keys, list | tuple):
         bad(V.MISMATCHED_LISTS, "names, times and keys must each be a list (one entry per joint)")
         return [], out
     if not names:
@@ -94,8 +92,12 @@ def parse_triple(
         return [], out
     total = sum(len(t) if isinstance(t, list | tuple) else 1 for t in times)
     if total > limits.max_total_keys:
-        bad(V.TOO_MANY_KEYS, f"{total} keys in all exceed the limit of {limits.max_total_keys}",
-            value=float(total), limit=float(limits.max_total_keys))  # fmt: skip
+        bad(
+            V.TOO_MANY_KEYS,
+            f"{total} keys in all exceed the limit of {limits.max_total_keys}",
+            value=float(total),
+            limit=float(limits.max_total_keys),
+        )
         return [], out
 
     known = set(known_joints)
@@ -106,8 +108,7 @@ def parse_triple(
             bad(V.UNKNOWN_JOINT, f"joint name {name!r} is not a string")
             continue
         if name not in known:
-            bad(V.UNKNOWN_JOINT, f"{name} is not a NAO V6 joint; use NAOqi names such as LShoulderPitch",
-                joint=name)  # fmt: skip
+            bad(V.UNKNOWN_JOINT, f"{name} is not a NAO V6 joint; use NAOqi names such as LShoulderPitch", joint=name)
             continue
         if name in seen:
             bad(V.DUPLICATE_JOINT, f"{name} is listed twice; give each joint one list of keys", joint=name)
@@ -124,13 +125,16 @@ def parse_triple(
             bad(V.EMPTY, f"{name} has no keys; drop the joint or give it at least one key", joint=name)
             continue
         if len(jt) != len(jk):
-            bad(V.MISMATCHED_LISTS, f"{name} has {len(jt)} times but {len(jk)} keys; they must match",
-                joint=name)  # fmt: skip
+            bad(V.MISMATCHED_LISTS, f"{name} has {len(jt)} times but {len(jk)} keys; they must match", joint=name)
             continue
         if len(jt) > limits.max_keys_per_joint:
-            bad(V.TOO_MANY_KEYS, f"{name} has {len(jt)} keys, more than the limit of "
-                f"{limits.max_keys_per_joint}", joint=name, value=float(len(jt)),
-                limit=float(limits.max_keys_per_joint))  # fmt: skip
+            bad(
+                V.TOO_MANY_KEYS,
+                f"{name} has {len(jt)} keys, more than the limit of {limits.max_keys_per_joint}",
+                joint=name,
+                value=float(len(jt)),
+                limit=float(limits.max_keys_per_joint),
+            )
             continue
         ok = True
         ts: list[float] = []
@@ -148,8 +152,12 @@ def parse_triple(
                 break
             a, h = parsed
             if not all(math.isfinite(v) for v in (t, a, *(h or ()))):
-                bad(V.NON_FINITE, f"{name} key {i} at t={t} has a non-finite value (NaN or infinity)",
-                    joint=name, time=float(t) if math.isfinite(t) else None)  # fmt: skip
+                bad(
+                    V.NON_FINITE,
+                    f"{name} key {i} at t={t} has a non-finite value (NaN or infinity)",
+                    joint=name,
+                    time=float(t) if math.isfinite(t) else None,
+                )
                 ok = False
                 break
             ts.append(round(float(t), TIME_DECIMALS))
@@ -161,20 +169,33 @@ def parse_triple(
             bad(V.BAD_KEY, f"{name} mixes plain angles and Bezier keys; use one form per joint", joint=name)
             continue
         if ts[0] < TIME_RESOLUTION:
-            bad(V.TIME_ORDER, f"{name} first key at t={ts[0]:g} s; times count from the command and must "
-                "be positive", joint=name, time=ts[0])  # fmt: skip
+            bad(
+                V.TIME_ORDER,
+                f"{name} first key at t={ts[0]:g} s; times count from the command and must be positive",
+                joint=name,
+                time=ts[0],
+            )
             continue
         arr = np.asarray(ts)
         gaps = np.diff(arr)
         if np.any(gaps < 0):
             i = int(np.argmax(gaps < 0))
-            bad(V.TIME_ORDER, f"{name} times go backwards at key {i + 1} ({ts[i]:g} s then "
-                f"{ts[i + 1]:g} s); times must strictly increase", joint=name, time=ts[i + 1])  # fmt: skip
+            bad(
+                V.TIME_ORDER,
+                f"{name} times go backwards at key {i + 1} ({ts[i]:g} s then "
+                f"{ts[i + 1]:g} s); times must strictly increase",
+                joint=name,
+                time=ts[i + 1],
+            )
             continue
         if np.any(gaps < TIME_RESOLUTION / 2):
             i = int(np.argmax(gaps < TIME_RESOLUTION / 2))
-            bad(V.TIME_RESOLUTION, f"{name} keys {i} and {i + 1} are closer than 0.1 ms ({ts[i]:g} s); "
-                "merge them or space them apart", joint=name, time=ts[i])  # fmt: skip
+            bad(
+                V.TIME_RESOLUTION,
+                f"{name} keys {i} and {i + 1} are closer than 0.1 ms ({ts[i]:g} s); merge them or space them apart",
+                joint=name,
+                time=ts[i],
+            )
             continue
         hs = None if handles[0] is None else np.asarray(handles, dtype=float)
         tracks.append(ParsedTrack(name, arr, np.asarray(angles, dtype=float), hs))

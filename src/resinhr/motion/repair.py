@@ -27,8 +27,8 @@ from resinhr.robot.kinematics import CHAIN_BY_NAME
 
 V = ViolationKind
 _ARM_JOINTS = {
-    "L": tuple(s.joint for s in CHAIN_BY_NAME["LArm"].steps) + ("LHand",),
-    "R": tuple(s.joint for s in CHAIN_BY_NAME["RArm"].steps) + ("RHand",),
+    "L": (*(s.joint for s in CHAIN_BY_NAME["LArm"].steps), "LHand"),
+    "R": (*(s.joint for s in CHAIN_BY_NAME["RArm"].steps), "RHand"),
 }
 
 
@@ -44,8 +44,12 @@ class RepairResult:
         return bool(self.repairs)
 
 
-def repair(motion: Any, violations: Sequence[Violation] | None = None,
-           context: VerifyContext | None = None, max_rounds: int = 8) -> RepairResult:  # fmt: skip
+def repair(
+    motion: Any,
+    violations: Sequence[Violation] | None = None,
+    context: VerifyContext | None = None,
+    max_rounds: int = 8,
+) -> RepairResult:
     """A feasible version of ``motion`` and the list of changes made; ``verify`` accepts the result."""
     ctx = context or VerifyContext()
     repairs: list[Repair] = []
@@ -114,8 +118,13 @@ def _structural_cleanup(motion: Any, ctx: VerifyContext, repairs: list[Repair]) 
             repairs.append(Repair("drop_joint", f"dropped {name}: its times or keys are not lists", joint=name))
             continue
         if len(jt) != len(jk):
-            repairs.append(Repair("truncate", f"{name}: kept the first {min(len(jt), len(jk))} of "
-                                  f"{len(jt)} times / {len(jk)} keys", joint=name))  # fmt: skip
+            repairs.append(
+                Repair(
+                    "truncate",
+                    f"{name}: kept the first {min(len(jt), len(jk))} of {len(jt)} times / {len(jk)} keys",
+                    joint=name,
+                )
+            )
         rows: list[tuple[float, float, tuple[float, ...] | None]] = []
         for t, k in zip(jt, jk, strict=False):
             parsed = _read_key(t, k)
@@ -138,12 +147,14 @@ def _structural_cleanup(motion: Any, ctx: VerifyContext, repairs: list[Repair]) 
             repairs.append(Repair("drop_joint", f"dropped {name}: no usable keys or too many", joint=name))
             continue
         bez = all(r[2] is not None for r in merged)
-        tracks.append(Track(
-            name,
-            np.array([r[0] for r in merged]),
-            np.array([r[1] for r in merged]),
-            np.array([r[2] for r in merged]) if bez else None,
-        ))  # fmt: skip
+        tracks.append(
+            Track(
+                name,
+                np.array([r[0] for r in merged]),
+                np.array([r[1] for r in merged]),
+                np.array([r[2] for r in merged]) if bez else None,
+            )
+        )
         if not bez and any(r[2] is not None for r in merged):
             repairs.append(Repair("auto_handles", f"{name}: mixed key forms, used automatic handles", joint=name))
         seen.add(name)
@@ -214,9 +225,14 @@ def _blend_start(tl: Timeline, ctx: VerifyContext, repairs: list[Repair], force:
     jumps = {j: a for j, a in tl.start_pose.items() if j in prev and abs(a - prev[j]) > tol}
     if not jumps and not force:
         return tl
-    repairs.append(Repair("blend_start", "the segment now starts from the previous final pose "
-                          f"({', '.join(sorted(jumps)) or 'all joints'} moved)", before=dict(tl.start_pose),
-                          after={j: prev[j] for j in tl.start_pose if j in prev}))  # fmt: skip
+    repairs.append(
+        Repair(
+            "blend_start",
+            f"the segment now starts from the previous final pose ({', '.join(sorted(jumps)) or 'all joints'} moved)",
+            before=dict(tl.start_pose),
+            after={j: prev[j] for j in tl.start_pose if j in prev},
+        )
+    )
     new_start = {j: float(prev.get(j, a)) for j, a in tl.start_pose.items()}
     return tl.replace(start_pose=new_start)
 
@@ -225,8 +241,11 @@ def _auto_handles(tl: Timeline, joints: set[str | None], repairs: list[Repair]) 
     tracks = []
     for t in tl.tracks:
         if t.joint in joints and t.handles is not None:
-            repairs.append(Repair("auto_handles", f"{t.joint}: replaced impossible Bezier handles with "
-                                  "automatic ones", joint=t.joint))  # fmt: skip
+            repairs.append(
+                Repair(
+                    "auto_handles", f"{t.joint}: replaced impossible Bezier handles with automatic ones", joint=t.joint
+                )
+            )
             t = Track(t.joint, t.times, t.angles, None)
         tracks.append(t)
     return tl.replace(tracks=tuple(tracks))
@@ -263,10 +282,18 @@ def _clamp_ranges(tl: Timeline, ctx: VerifyContext, current: list[Violation], re
             # which every coupled table allows
             angles = t.angles * 0.8
         if t.handles is not None:  # clamped keys need fresh handles that cannot overshoot
-            repairs.append(Repair("auto_handles", f"{t.joint}: automatic handles so the curve cannot overshoot",
-                                  joint=t.joint))  # fmt: skip
-        repairs.append(Repair("clamp", f"{t.joint}: keys pulled inside [{lo.min():.4g}, {hi.max():.4g}] rad",
-                              joint=t.joint, before=t.angles.tolist(), after=angles.tolist()))  # fmt: skip
+            repairs.append(
+                Repair("auto_handles", f"{t.joint}: automatic handles so the curve cannot overshoot", joint=t.joint)
+            )
+        repairs.append(
+            Repair(
+                "clamp",
+                f"{t.joint}: keys pulled inside [{lo.min():.4g}, {hi.max():.4g}] rad",
+                joint=t.joint,
+                before=t.angles.tolist(),
+                after=angles.tolist(),
+            )
+        )
         out.append(Track(t.joint, t.times, angles, None))
     return tl.replace(tracks=tuple(out))
 
@@ -292,8 +319,13 @@ def _towards_rest(tl: Timeline, ctx: VerifyContext, current: list[Violation], re
             out.append(Track(t.joint, t.times, angles, None))
         else:
             out.append(t)
-    repairs.append(Repair("towards_rest", f"{'both arms' if len(sides) == 2 else sides.pop() + ' arm'} moved 30 % "
-                          "back towards the start pose to clear the body / keep balance"))  # fmt: skip
+    repairs.append(
+        Repair(
+            "towards_rest",
+            f"{'both arms' if len(sides) == 2 else sides.pop() + ' arm'} moved 30 % "
+            "back towards the start pose to clear the body / keep balance",
+        )
+    )
     return tl.replace(tracks=tuple(out))
 
 
@@ -307,8 +339,9 @@ def _fix_duration(tl: Timeline, ctx: VerifyContext, current: list[Violation], re
         for t in tl.tracks:
             keep = t.times <= hi
             if keep.any():
-                out.append(Track(t.joint, t.times[keep], t.angles[keep],
-                                 None if t.handles is None else t.handles[keep]))  # fmt: skip
+                out.append(
+                    Track(t.joint, t.times[keep], t.angles[keep], None if t.handles is None else t.handles[keep])
+                )
         repairs.append(Repair("truncate", f"dropped keys after the maximum duration {hi:g} s"))
         return tl.replace(tracks=tuple(out))
     return tl
@@ -359,8 +392,9 @@ def _spaced(times: np.ndarray) -> np.ndarray:
     return out
 
 
-def _fallback(tl: Timeline | None, ctx: VerifyContext, repairs: list[Repair], before: list[Violation],
-              why: str) -> RepairResult:  # fmt: skip
+def _fallback(
+    tl: Timeline | None, ctx: VerifyContext, repairs: list[Repair], before: list[Violation], why: str
+) -> RepairResult:
     """Hold the start pose: the one motion that is always feasible."""
     base = tl if tl is not None else Timeline((), "bezier", None, ctx.body)
     start = base.resolved_start(ctx.previous_pose)
@@ -370,6 +404,9 @@ def _fallback(tl: Timeline | None, ctx: VerifyContext, repairs: list[Repair], be
     hold = Timeline.hold(start, d, joints, ctx.body)
     if ctx.previous_pose is None:
         hold = hold.replace(start_pose=None)
-    repairs.append(Repair("fallback_hold", f"could not make the motion feasible ({why}); holding the start pose "
-                          f"for {d:.3g} s instead"))  # fmt: skip
+    repairs.append(
+        Repair(
+            "fallback_hold", f"could not make the motion feasible ({why}); holding the start pose for {d:.3g} s instead"
+        )
+    )
     return RepairResult(hold, repairs, before, fell_back=True)

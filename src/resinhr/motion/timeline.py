@@ -46,9 +46,7 @@ class Track:
         if not isinstance(other, Track):
             return NotImplemented
         same_h = (self.handles is None and other.handles is None) or (
-            self.handles is not None
-            and other.handles is not None
-            and np.array_equal(self.handles, other.handles)
+            self.handles is not None and other.handles is not None and np.array_equal(self.handles, other.handles)
         )
         return (
             self.joint == other.joint
@@ -91,9 +89,7 @@ class Timeline:
 
     def __post_init__(self) -> None:
         if self.interpolation not in ("bezier", "linear"):
-            raise MotionFormatError(
-                f"interpolation {self.interpolation!r} is unknown", "use 'bezier' or 'linear'"
-            )
+            raise MotionFormatError(f"interpolation {self.interpolation!r} is unknown", "use 'bezier' or 'linear'")
         order = self.body.index
         self.tracks = tuple(sorted(self.tracks, key=lambda t: order.get(t.joint, 1 << 30)))
 
@@ -128,8 +124,13 @@ class Timeline:
         )
 
     @classmethod
-    def hold(cls, pose: Mapping[str, float], duration: float, joints: Iterable[str] | None = None,
-             body: NaoBody | None = None) -> Timeline:  # fmt: skip
+    def hold(
+        cls,
+        pose: Mapping[str, float],
+        duration: float,
+        joints: Iterable[str] | None = None,
+        body: NaoBody | None = None,
+    ) -> Timeline:
         """A timeline that keeps ``pose`` for ``duration`` seconds (one key per joint)."""
         body = body or default_body()
         names = [j for j in (joints or body.names) if j in pose]
@@ -270,9 +271,7 @@ class Timeline:
             idx = {n: i for i, n in enumerate(names)}
             cols = [q[:, idx[n]] if n in idx else np.full(len(ts), start[n]) for n in full]
             zero = np.zeros(len(ts))
-            dcols = [
-                tuple(arr[:, idx[n]] if n in idx else zero for n in full) for arr in (dq, ddq, dddq)
-            ]
+            dcols = [tuple(arr[:, idx[n]] if n in idx else zero for n in full) for arr in (dq, ddq, dddq)]
             q = np.stack(cols, axis=1)
             dq, ddq, dddq = (np.stack(c, axis=1) for c in dcols)
             names = full
@@ -280,7 +279,9 @@ class Timeline:
 
     # -- NAOqi form -------------------------------------------------------------------------------
 
-    def to_naoqi(self, form: Literal["bezier", "plain"] = "bezier") -> tuple[list[str], list[list[float]], list[list[Any]]]:
+    def to_naoqi(
+        self, form: Literal["bezier", "plain"] = "bezier"
+    ) -> tuple[list[str], list[list[float]], list[list[Any]]]:
         """(names, times, keys) for angleInterpolationBezier ("bezier": explicit handles, the curve
         this timeline draws) or angleInterpolation ("plain": angles only)."""
         names = list(self.names)
@@ -290,9 +291,11 @@ class Timeline:
         start = self.resolved_start()
         keys: list[list[Any]] = []
         for t in self.tracks:
-            h = t.handles if t.handles is not None and self.interpolation == "bezier" else (
-                self.handles_for(t, start[t.joint])[1:]
-            )  # fmt: skip
+            h = (
+                t.handles
+                if t.handles is not None and self.interpolation == "bezier"
+                else (self.handles_for(t, start[t.joint])[1:])
+            )
             keys.append(
                 [
                     [float(a), [3, float(r[0]), float(r[1])], [3, float(r[2]), float(r[3])]]

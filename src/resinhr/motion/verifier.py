@@ -59,8 +59,9 @@ class VerifyContext:
         )
 
     def with_previous(self, pose: Mapping[str, float] | None) -> VerifyContext:
-        return VerifyContext(self.body, self.config, self.motion_cycle_s, pose,
-                             self.check_collision, self.check_balance)  # fmt: skip
+        return VerifyContext(
+            self.body, self.config, self.motion_cycle_s, pose, self.check_collision, self.check_balance
+        )
 
     @property
     def key_limits(self) -> KeyLimits:
@@ -88,10 +89,14 @@ def as_timeline(motion: Any, context: VerifyContext) -> Timeline:
                 [Violation(V.MISMATCHED_LISTS, f"the motion has no {', '.join(missing)} list")],
             )
         return Timeline.from_naoqi(
-            motion["names"], motion["times"], motion["keys"],
+            motion["names"],
+            motion["times"],
+            motion["keys"],
             interpolation=motion.get("interpolation", "bezier"),
-            start_pose=motion.get("start_pose"), body=context.body, limits=context.key_limits,
-        )  # fmt: skip
+            start_pose=motion.get("start_pose"),
+            body=context.body,
+            limits=context.key_limits,
+        )
     if isinstance(motion, tuple | list) and len(motion) == 3:
         return Timeline.from_naoqi(*motion, body=context.body, limits=context.key_limits)
     raise MotionFormatError(
@@ -142,8 +147,12 @@ class _Verifier:
             self.add(V.EMPTY, "the motion moves no joint; give at least one joint with keys")
             return self.out
         if tl.key_count > self.cfg.max_total_keys:
-            self.add(V.TOO_MANY_KEYS, f"{tl.key_count} keys exceed the limit of {self.cfg.max_total_keys}",
-                     value=float(tl.key_count), limit=float(self.cfg.max_total_keys))  # fmt: skip
+            self.add(
+                V.TOO_MANY_KEYS,
+                f"{tl.key_count} keys exceed the limit of {self.cfg.max_total_keys}",
+                value=float(tl.key_count),
+                limit=float(self.cfg.max_total_keys),
+            )
             return self.out
         self._pose_jump()
         self._duration()
@@ -167,19 +176,35 @@ class _Verifier:
         tol = self.cfg.pose_jump_tolerance
         for j, a in own.items():
             if j in prev and abs(a - prev[j]) > tol:
-                self.add(V.POSE_JUMP, f"{j} starts at {_fmt(a)} rad but the previous segment ended at "
-                         f"{_fmt(prev[j])} rad; start from the previous final pose", joint=j, time=0.0,
-                         value=float(a), limit=float(prev[j]))  # fmt: skip
+                self.add(
+                    V.POSE_JUMP,
+                    f"{j} starts at {_fmt(a)} rad but the previous segment ended at "
+                    f"{_fmt(prev[j])} rad; start from the previous final pose",
+                    joint=j,
+                    time=0.0,
+                    value=float(a),
+                    limit=float(prev[j]),
+                )
 
     def _duration(self) -> None:
         d = self.tl.duration
         lo, hi = self.cfg.min_duration_s, self.cfg.max_duration_s
         if d < lo:
-            self.add(V.DURATION, f"the segment lasts {_fmt(d)} s, shorter than the minimum {_fmt(lo)} s",
-                     time=d, value=d, limit=lo)  # fmt: skip
+            self.add(
+                V.DURATION,
+                f"the segment lasts {_fmt(d)} s, shorter than the minimum {_fmt(lo)} s",
+                time=d,
+                value=d,
+                limit=lo,
+            )
         elif d > hi:
-            self.add(V.DURATION, f"the segment lasts {_fmt(d)} s, longer than the maximum {_fmt(hi)} s",
-                     time=d, value=d, limit=hi)  # fmt: skip
+            self.add(
+                V.DURATION,
+                f"the segment lasts {_fmt(d)} s, longer than the maximum {_fmt(hi)} s",
+                time=d,
+                value=d,
+                limit=hi,
+            )
 
     def _forbidden(self) -> None:
         tol = self.cfg.forbidden_tolerance
@@ -189,10 +214,15 @@ class _Verifier:
             dev = np.abs(t.angles - self.start[t.joint])
             if dev.max() > tol:
                 i = int(dev.argmax())
-                self.add(V.FORBIDDEN_JOINT, f"{t.joint} is forbidden (the lower body holds its stance) but "
-                         f"moves {_fmt(float(dev[i]))} rad at t={_fmt(float(t.times[i]))} s; leave it out",
-                         joint=t.joint, time=float(t.times[i]), value=float(t.angles[i]),
-                         limit=float(self.start[t.joint]))  # fmt: skip
+                self.add(
+                    V.FORBIDDEN_JOINT,
+                    f"{t.joint} is forbidden (the lower body holds its stance) but "
+                    f"moves {_fmt(float(dev[i]))} rad at t={_fmt(float(t.times[i]))} s; leave it out",
+                    joint=t.joint,
+                    time=float(t.times[i]),
+                    value=float(t.angles[i]),
+                    limit=float(self.start[t.joint]),
+                )
 
     def _handles(self) -> None:
         if self.tl.interpolation != "bezier":
@@ -208,9 +238,14 @@ class _Verifier:
             bad = (left > slack) | (right < -slack) | (right - left > iv + slack)
             if bad.any():
                 i = int(np.argmax(bad))
-                self.add(V.BAD_HANDLE, f"{t.joint} Bezier handles around t={_fmt(float(t.times[i]))} s reach "
-                         "past the neighbouring key in time (time would run backwards); keep each handle's "
-                         "dTime within its interval", joint=t.joint, time=float(t.times[i]))  # fmt: skip
+                self.add(
+                    V.BAD_HANDLE,
+                    f"{t.joint} Bezier handles around t={_fmt(float(t.times[i]))} s reach "
+                    "past the neighbouring key in time (time would run backwards); keep each handle's "
+                    "dTime within its interval",
+                    joint=t.joint,
+                    time=float(t.times[i]),
+                )
 
     # -- curve checks -----------------------------------------------------------------------------
 
@@ -235,9 +270,15 @@ class _Verifier:
             t = float(cs.time_at(np.array([k]), np.array([umax[k] if high else umin[k]]))[0])
             val = float(maxs[k] if high else mins[k])
             name = cs.joints[j]
-            self.add(V.RANGE, f"{name} reaches {_fmt(val)} rad at t={_fmt(t)} s, outside its range "
-                     f"[{_fmt(float(lo[j]))}, {_fmt(float(hi[j]))}]", joint=name, time=t, value=val,
-                     limit=float(hi[j] if high else lo[j]))  # fmt: skip
+            self.add(
+                V.RANGE,
+                f"{name} reaches {_fmt(val)} rad at t={_fmt(t)} s, outside its range "
+                f"[{_fmt(float(lo[j]))}, {_fmt(float(hi[j]))}]",
+                joint=name,
+                time=t,
+                value=val,
+                limit=float(hi[j] if high else lo[j]),
+            )
 
     def _derivatives(self, cs: Any) -> None:
         vmax, uv, amax, ua, jmax, uj = cs.derivative_extremes()
@@ -259,9 +300,15 @@ class _Verifier:
                 k = a + int(ratio[a:b].argmax())
                 t = float(cs.time_at(np.array([k]), np.array([us[k]]))[0])
                 name, lim = cs.joints[j], float(limit[j])
-                self.add(kind, f"{name} {word} {_fmt(float(vals[k]))} {unit} at t={_fmt(t)} s exceeds "
-                         f"{_fmt(lim)} {unit}; slow this movement down", joint=name, time=t,
-                         value=float(vals[k]), limit=lim)  # fmt: skip
+                self.add(
+                    kind,
+                    f"{name} {word} {_fmt(float(vals[k]))} {unit} at t={_fmt(t)} s exceeds "
+                    f"{_fmt(lim)} {unit}; slow this movement down",
+                    joint=name,
+                    time=t,
+                    value=float(vals[k]),
+                    limit=lim,
+                )
         # where the curve is only C0 the servo must change speed within one motion cycle
         steps, step_t, step_j = cs.velocity_steps()
         step_acc = steps / self.ctx.motion_cycle_s
@@ -269,11 +316,17 @@ class _Verifier:
         for j in np.unique(step_j[bad]):
             k = int(np.argmax(np.where(step_j == j, step_acc, -1.0)))
             name, t = cs.joints[j], float(step_t[k])
-            self.add(V.ACCELERATION, f"{name} changes speed by {_fmt(float(steps[k]))} rad/s at a key "
-                     f"(t={_fmt(t)} s): {_fmt(float(step_acc[k]))} rad/s² within one "
-                     f"{_fmt(self.ctx.motion_cycle_s * 1000)} ms motion cycle, above {_fmt(acc_lim)} rad/s²; "
-                     "use smooth (Bezier) keys or slow down", joint=name, time=t,
-                     value=float(step_acc[k]), limit=acc_lim)  # fmt: skip
+            self.add(
+                V.ACCELERATION,
+                f"{name} changes speed by {_fmt(float(steps[k]))} rad/s at a key "
+                f"(t={_fmt(t)} s): {_fmt(float(step_acc[k]))} rad/s² within one "
+                f"{_fmt(self.ctx.motion_cycle_s * 1000)} ms motion cycle, above {_fmt(acc_lim)} rad/s²; "
+                "use smooth (Bezier) keys or slow down",
+                joint=name,
+                time=t,
+                value=float(step_acc[k]),
+                limit=acc_lim,
+            )
 
     # -- sampled checks ---------------------------------------------------------------------------
 
@@ -296,9 +349,7 @@ class _Verifier:
     def _moving_joints(self) -> set[str]:
         """Joints whose keys leave the start pose (a track that only repeats it changes nothing)."""
         if self._moving is None:
-            self._moving = {
-                t.joint for t in self.tl.tracks if np.any(np.abs(t.angles - self.start[t.joint]) > 1e-12)
-            }
+            self._moving = {t.joint for t in self.tl.tracks if np.any(np.abs(t.angles - self.start[t.joint]) > 1e-12)}
         return self._moving
 
     def _coupled(self, cs: Any) -> None:
@@ -324,10 +375,16 @@ class _Verifier:
             over = np.maximum(q - hi, lo - q)
             i = int(over.argmax())
             if over[i] > 1e-9:
-                self.add(V.COUPLED_RANGE, f"{c.joint} is {_fmt(float(q[i]))} rad at t={_fmt(float(ts[i]))} s "
-                         f"while {c.driver} is {_fmt(float(drv[i]))} rad; there it must stay within "
-                         f"[{_fmt(float(lo[i]))}, {_fmt(float(hi[i]))}]", joint=c.joint, time=float(ts[i]),
-                         value=float(q[i]), limit=float(hi[i] if q[i] > hi[i] else lo[i]))  # fmt: skip
+                self.add(
+                    V.COUPLED_RANGE,
+                    f"{c.joint} is {_fmt(float(q[i]))} rad at t={_fmt(float(ts[i]))} s "
+                    f"while {c.driver} is {_fmt(float(drv[i]))} rad; there it must stay within "
+                    f"[{_fmt(float(lo[i]))}, {_fmt(float(hi[i]))}]",
+                    joint=c.joint,
+                    time=float(ts[i]),
+                    value=float(q[i]),
+                    limit=float(hi[i] if q[i] > hi[i] else lo[i]),
+                )
 
     def _kinematics(self, cs: Any) -> None:
         ts = self._grid(self.cfg.kinematic_rate_hz)
@@ -364,11 +421,16 @@ class _Verifier:
             a, b = COLLISION_PAIRS[p]
             i = int(np.argmin(np.where(bad[p], c[p], np.inf)))
             first = int(np.argmax(bad[p]))
-            self.add(V.SELF_COLLISION, f"{a} and {b} come within {c[p, i] * 1000:.1f} mm of each other "
-                     f"from t={_fmt(float(ts[first]))} s (closest at t={_fmt(float(ts[i]))} s; "
-                     f"{margin * 1000:.0f} mm clearance required); move the arm away from the body",
-                     time=float(ts[first]), value=float(c[p, i]), limit=float(limit[p]),
-                     extra={"pair": [a, b], "closest_time": float(ts[i])})  # fmt: skip
+            self.add(
+                V.SELF_COLLISION,
+                f"{a} and {b} come within {c[p, i] * 1000:.1f} mm of each other "
+                f"from t={_fmt(float(ts[first]))} s (closest at t={_fmt(float(ts[i]))} s; "
+                f"{margin * 1000:.0f} mm clearance required); move the arm away from the body",
+                time=float(ts[first]),
+                value=float(c[p, i]),
+                limit=float(limit[p]),
+                extra={"pair": [a, b], "closest_time": float(ts[i])},
+            )
 
     def _balance(self, frames: dict[str, ChainFrames], n: int, ts: np.ndarray, moving_legs: bool) -> None:
         if moving_legs:
@@ -380,10 +442,15 @@ class _Verifier:
         bad = margins < limit - 1e-9
         if bad.any():
             i = int(np.argmin(margins))
-            self.add(V.BALANCE, f"the centre of mass comes {_fmt(float(margins[i]) * 1000)} mm from the edge of "
-                     f"the feet's support polygon at t={_fmt(float(ts[i]))} s ({self.cfg.balance_margin_m * 1000:.0f}"
-                     " mm required); keep the arms closer to the body", time=float(ts[int(np.argmax(bad))]),
-                     value=float(margins[i]), limit=limit)  # fmt: skip
+            self.add(
+                V.BALANCE,
+                f"the centre of mass comes {_fmt(float(margins[i]) * 1000)} mm from the edge of "
+                f"the feet's support polygon at t={_fmt(float(ts[i]))} s ({self.cfg.balance_margin_m * 1000:.0f}"
+                " mm required); keep the arms closer to the body",
+                time=float(ts[int(np.argmax(bad))]),
+                value=float(margins[i]),
+                limit=limit,
+            )
 
 
 @lru_cache(maxsize=64)
@@ -406,7 +473,9 @@ def _frame_slice(frames: dict[str, ChainFrames], i: int) -> dict[str, ChainFrame
         return a[:, i : i + 1] if a.shape[-1] > 1 else a
 
     return {
-        k: ChainFrames({p: pick(v) for p, v in cf.positions.items()},
-                       {r: (pick(ax[0]), pick(ax[1]), pick(ax[2])) for r, ax in cf.rotations.items()})
+        k: ChainFrames(
+            {p: pick(v) for p, v in cf.positions.items()},
+            {r: (pick(ax[0]), pick(ax[1]), pick(ax[2])) for r, ax in cf.rotations.items()},
+        )
         for k, cf in frames.items()
-    }  # fmt: skip
+    }

@@ -17,12 +17,20 @@ from resinhr.robot.body import facts
 from resinhr.robot.kinematics import CHAINS, ChainFrames, all_chain_frames, local_point
 
 _FRAME_OF_LINK = {
-    "Neck": "HeadYaw", "Head": "HeadPitch",
-    "Shoulder": "ShoulderPitch", "Biceps": "ShoulderRoll", "Elbow": "ElbowYaw",
-    "ForeArm": "ElbowRoll", "Hand": "WristYaw",
-    "Pelvis": "HipYawPitch", "Hip": "HipRoll", "Thigh": "HipPitch", "Tibia": "KneePitch",
-    "Ankle": "AnklePitch", "Foot": "AnkleRoll",
-}  # fmt: skip
+    "Neck": "HeadYaw",
+    "Head": "HeadPitch",
+    "Shoulder": "ShoulderPitch",
+    "Biceps": "ShoulderRoll",
+    "Elbow": "ElbowYaw",
+    "ForeArm": "ElbowRoll",
+    "Hand": "WristYaw",
+    "Pelvis": "HipYawPitch",
+    "Hip": "HipRoll",
+    "Thigh": "HipPitch",
+    "Tibia": "KneePitch",
+    "Ankle": "AnklePitch",
+    "Foot": "AnkleRoll",
+}
 
 
 def _mass_table() -> list[tuple[str | None, float, np.ndarray]]:
@@ -171,9 +179,7 @@ def support_polygon(lleg: ChainFrames, rleg: ChainFrames, frame: int = 0) -> Sup
     return SupportPolygon(origin, ground, _convex_hull_2d(pts_g[:, :2]))
 
 
-def support_state(
-    frames: Mapping[str, ChainFrames], n: int, polygon: SupportPolygon | None = None
-) -> SupportState:
+def support_state(frames: Mapping[str, ChainFrames], n: int, polygon: SupportPolygon | None = None) -> SupportState:
     """Project the CoM onto the ground plane and measure it against the feet's support polygon.
 
     With still legs (N=1 leg chains) one polygon serves every frame; pass ``polygon`` to reuse one.

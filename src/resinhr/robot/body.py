@@ -88,23 +88,31 @@ class NaoBody:
         }
         self.lower = np.array([self.joints[n].min for n in self.names])
         self.upper = np.array([self.joints[n].max for n in self.names])
-        self.max_velocity = np.array(
-            [self.joints[n].nominal_velocity * speed_safety_factor for n in self.names]
-        )
+        self.max_velocity = np.array([self.joints[n].nominal_velocity * speed_safety_factor for n in self.names])
         head = f["head_pitch_vs_yaw_rad"]
         lank = f["l_ankle_roll_vs_pitch_rad"]
         rank = f["r_ankle_roll_vs_pitch_rad"]
         self.coupled: tuple[CoupledLimit, ...] = (
-            CoupledLimit("HeadPitch", "HeadYaw", np.array(head["yaw"]),
-                         np.array(head["pitch_min"]), np.array(head["pitch_max"])),
-            CoupledLimit("LAnkleRoll", "LAnklePitch", np.array(lank["pitch"]),
-                         np.array(lank["roll_min"]), np.array(lank["roll_max"])),
-            CoupledLimit("RAnkleRoll", "RAnklePitch", np.array(rank["pitch"]),
-                         np.array(rank["roll_min"]), np.array(rank["roll_max"])),
-        )  # fmt: skip
+            CoupledLimit(
+                "HeadPitch", "HeadYaw", np.array(head["yaw"]), np.array(head["pitch_min"]), np.array(head["pitch_max"])
+            ),
+            CoupledLimit(
+                "LAnkleRoll",
+                "LAnklePitch",
+                np.array(lank["pitch"]),
+                np.array(lank["roll_min"]),
+                np.array(lank["roll_max"]),
+            ),
+            CoupledLimit(
+                "RAnkleRoll",
+                "RAnklePitch",
+                np.array(rank["pitch"]),
+                np.array(rank["roll_min"]),
+                np.array(rank["roll_max"]),
+            ),
+        )
         self.postures: dict[str, dict[str, float]] = {
-            name: {j: float(pose.get(j, 0.0)) for j in self.names}
-            for name, pose in f["postures_rad"].items()
+            name: {j: float(pose.get(j, 0.0)) for j in self.names} for name, pose in f["postures_rad"].items()
         }
         self.postures["Zero"] = {j: 0.0 for j in self.names}
 

@@ -53,7 +53,7 @@ CAPSULE_BY_NAME = {c.name: c for c in CAPSULES}
 def _pairs() -> tuple[tuple[str, str], ...]:
     body = ("Chest", "Belly", "Head", "LThigh", "RThigh")
     pairs: list[tuple[str, str]] = []
-    for s, o in (("L", "R"), ("R", "L")):
+    for s in ("L", "R"):
         for part in ("ForeArm", "HandLink"):
             pairs += [(f"{s}{part}", b) for b in body]
         pairs.append((f"{s}UpperArm", "Head"))
@@ -69,8 +69,9 @@ def _pairs() -> tuple[tuple[str, str], ...]:
 COLLISION_PAIRS = _pairs()
 
 
-def _point(points: Mapping[str, np.ndarray], axes: Mapping[str, tuple], frame: str,
-           offset: tuple[float, float, float]) -> np.ndarray:  # fmt: skip
+def _point(
+    points: Mapping[str, np.ndarray], axes: Mapping[str, tuple], frame: str, offset: tuple[float, float, float]
+) -> np.ndarray:
     if frame == "Torso":
         return np.asarray(offset, dtype=float)[:, None]
     if any(offset):

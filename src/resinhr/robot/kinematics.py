@@ -36,28 +36,47 @@ class Chain:
 def _build_chains() -> tuple[Chain, ...]:
     L = {k: v * _MM for k, v in facts()["links_mm"].items()}
     chains = [
-        Chain("Head", (
-            ChainStep("HeadYaw", (0.0, 0.0, L["NeckOffsetZ"]), "z"),
-            ChainStep("HeadPitch", (0.0, 0.0, 0.0), "y"),
-        ), None, (0.0, 0.0, 0.0)),
-    ]  # fmt: skip
+        Chain(
+            "Head",
+            (
+                ChainStep("HeadYaw", (0.0, 0.0, L["NeckOffsetZ"]), "z"),
+                ChainStep("HeadPitch", (0.0, 0.0, 0.0), "y"),
+            ),
+            None,
+            (0.0, 0.0, 0.0),
+        ),
+    ]
     for side, s in (("L", 1.0), ("R", -1.0)):
-        chains.append(Chain(f"{side}Arm", (
-            ChainStep(f"{side}ShoulderPitch", (0.0, s * L["ShoulderOffsetY"], L["ShoulderOffsetZ"]), "y"),
-            ChainStep(f"{side}ShoulderRoll", (0.0, 0.0, 0.0), "z"),
-            ChainStep(f"{side}ElbowYaw", (L["UpperArmLength"], s * L["ElbowOffsetY"], 0.0), "x"),
-            ChainStep(f"{side}ElbowRoll", (0.0, 0.0, 0.0), "z"),
-            ChainStep(f"{side}WristYaw", (L["LowerArmLength"], 0.0, 0.0), "x"),
-        ), f"{side}HandTip", (L["HandOffsetX"], 0.0, -L["HandOffsetZ"])))  # fmt: skip
+        chains.append(
+            Chain(
+                f"{side}Arm",
+                (
+                    ChainStep(f"{side}ShoulderPitch", (0.0, s * L["ShoulderOffsetY"], L["ShoulderOffsetZ"]), "y"),
+                    ChainStep(f"{side}ShoulderRoll", (0.0, 0.0, 0.0), "z"),
+                    ChainStep(f"{side}ElbowYaw", (L["UpperArmLength"], s * L["ElbowOffsetY"], 0.0), "x"),
+                    ChainStep(f"{side}ElbowRoll", (0.0, 0.0, 0.0), "z"),
+                    ChainStep(f"{side}WristYaw", (L["LowerArmLength"], 0.0, 0.0), "x"),
+                ),
+                f"{side}HandTip",
+                (L["HandOffsetX"], 0.0, -L["HandOffsetZ"]),
+            )
+        )
         r = 0.5**0.5
-        chains.append(Chain(f"{side}Leg", (
-            ChainStep(f"{side}HipYawPitch", (0.0, s * L["HipOffsetY"], -L["HipOffsetZ"]), (0.0, r, -s * r)),
-            ChainStep(f"{side}HipRoll", (0.0, 0.0, 0.0), "x"),
-            ChainStep(f"{side}HipPitch", (0.0, 0.0, 0.0), "y"),
-            ChainStep(f"{side}KneePitch", (0.0, 0.0, -L["ThighLength"]), "y"),
-            ChainStep(f"{side}AnklePitch", (0.0, 0.0, -L["TibiaLength"]), "y"),
-            ChainStep(f"{side}AnkleRoll", (0.0, 0.0, 0.0), "x"),
-        ), f"{side}Sole", (0.0, 0.0, -L["FootHeight"])))  # fmt: skip
+        chains.append(
+            Chain(
+                f"{side}Leg",
+                (
+                    ChainStep(f"{side}HipYawPitch", (0.0, s * L["HipOffsetY"], -L["HipOffsetZ"]), (0.0, r, -s * r)),
+                    ChainStep(f"{side}HipRoll", (0.0, 0.0, 0.0), "x"),
+                    ChainStep(f"{side}HipPitch", (0.0, 0.0, 0.0), "y"),
+                    ChainStep(f"{side}KneePitch", (0.0, 0.0, -L["ThighLength"]), "y"),
+                    ChainStep(f"{side}AnklePitch", (0.0, 0.0, -L["TibiaLength"]), "y"),
+                    ChainStep(f"{side}AnkleRoll", (0.0, 0.0, 0.0), "x"),
+                ),
+                f"{side}Sole",
+                (0.0, 0.0, -L["FootHeight"]),
+            )
+        )
     return tuple(chains)
 
 
@@ -146,8 +165,12 @@ def stacked_chain_frames(
             if not (isinstance(o, float) and o == 0.0):
                 p = p + o * col
         if C > 1:
-            q = np.concatenate([np.broadcast_to(np.asarray(a[ch.steps[k].joint], dtype=float), (n,))
-                                for ch, a in zip(chains, angles, strict=True)])  # fmt: skip
+            q = np.concatenate(
+                [
+                    np.broadcast_to(np.asarray(a[ch.steps[k].joint], dtype=float), (n,))
+                    for ch, a in zip(chains, angles, strict=True)
+                ]
+            )
         else:
             q = np.broadcast_to(np.asarray(angles[0][step.joint], dtype=float), (n,))
         c0, c1, c2 = _rotate(c0, c1, c2, step.axis, q)

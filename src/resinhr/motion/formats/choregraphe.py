@@ -100,8 +100,13 @@ def parse_choregraphe(source: str, source_name: str = "<script>") -> Choregraphe
         if isinstance(stmt, ast.Assign) and len(stmt.targets) == 1 and isinstance(stmt.targets[0], ast.Name):
             name = stmt.targets[0].id
             value = stmt.value
-            if isinstance(value, ast.Call) and isinstance(value.func, ast.Name) and value.func.id == "list" \
-                    and not value.args and not value.keywords:  # fmt: skip
+            if (
+                isinstance(value, ast.Call)
+                and isinstance(value.func, ast.Name)
+                and value.func.id == "list"
+                and not value.args
+                and not value.keywords
+            ):
                 lists[name] = []
             else:
                 lit = _literal(value, line, f"the value of {name}")
@@ -205,7 +210,9 @@ def dump_choregraphe(timeline: Timeline, form: str = "bezier", python: int = 3) 
         '  motion = ALProxy("ALMotion")',
         f"  {call}",
     ]
-    out += ["except BaseException, err:", "  print err"] if python == 2 else [
-        "except BaseException as err:", "  print(err)"
-    ]  # fmt: skip
+    out += (
+        ["except BaseException, err:", "  print err"]
+        if python == 2
+        else ["except BaseException as err:", "  print(err)"]
+    )
     return "\n".join(out) + "\n"

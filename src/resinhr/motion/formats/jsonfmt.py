@@ -60,9 +60,13 @@ def parse_json(text: str | bytes, source_name: str = "<json>", limits: KeyLimits
     if doc.start_pose and not all(math.isfinite(v) for v in doc.start_pose.values()):
         raise MotionFormatError(f"{source_name}: start_pose has a non-finite angle", "use finite numbers")
     return Timeline.from_naoqi(
-        doc.names, doc.times, doc.keys, interpolation=doc.interpolation, start_pose=doc.start_pose,
+        doc.names,
+        doc.times,
+        doc.keys,
+        interpolation=doc.interpolation,
+        start_pose=doc.start_pose,
         limits=limits,
-    )  # fmt: skip
+    )
 
 
 def to_document(timeline: Timeline, form: Literal["bezier", "plain", "auto"] = "auto") -> dict[str, Any]:
@@ -73,8 +77,9 @@ def to_document(timeline: Timeline, form: Literal["bezier", "plain", "auto"] = "
         keys = plain
     else:
         _, _, bez = timeline.to_naoqi("bezier")
-        keys = [b if (form == "bezier" or t.is_bezier) else p
-                for t, p, b in zip(timeline.tracks, plain, bez, strict=True)]  # fmt: skip
+        keys = [
+            b if (form == "bezier" or t.is_bezier) else p for t, p, b in zip(timeline.tracks, plain, bez, strict=True)
+        ]
     doc: dict[str, Any] = {
         "robot": "NAO_V6",
         "interpolation": timeline.interpolation,
