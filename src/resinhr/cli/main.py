@@ -24,9 +24,9 @@ err_console = Console(stderr=True, highlight=False)
 
 
 def _register_all() -> None:
-    from resinhr.cli import config_cmd
+    from resinhr.cli import check, config_cmd, demo
 
-    for module in (config_cmd,):
+    for module in (check, config_cmd, demo):
         module.register(app)
 
 

@@ -285,10 +285,12 @@ def _clamp_ranges(tl: Timeline, ctx: VerifyContext, current: list[Violation], re
             repairs.append(
                 Repair("auto_handles", f"{t.joint}: automatic handles so the curve cannot overshoot", joint=t.joint)
             )
+        moved = np.flatnonzero(angles != t.angles)
+        detail = ", ".join(f"{t.angles[i]:.4g}→{angles[i]:.4g}" for i in moved[:4]) + (" …" if len(moved) > 4 else "")
         repairs.append(
             Repair(
                 "clamp",
-                f"{t.joint}: keys pulled inside [{lo.min():.4g}, {hi.max():.4g}] rad",
+                f"{t.joint}: keys pulled inside its range with a {m:g} rad margin ({detail} rad)",
                 joint=t.joint,
                 before=t.angles.tolist(),
                 after=angles.tolist(),

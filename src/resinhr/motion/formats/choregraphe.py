@@ -166,13 +166,14 @@ def _play_form(source: str) -> tuple[str, str]:
 
 
 def _fmt(x: float) -> str:
-    return repr(float(x))
+    # ten significant digits read like an export and keep curves equal to 1e-10 after a round trip
+    return format(float(x) + 0.0, ".10g")
 
 
 def dump_choregraphe(timeline: Timeline, form: str = "bezier", python: int = 3) -> str:
     """A script in Choregraphe's export layout (``bezier`` or ``simplified``) for Python 2 or 3.
 
-    Numbers are written with ``repr`` so that reading the file back gives the same floats.
+    Numbers keep ten significant digits, so a file read back draws the same curve to 1e-10 rad.
     """
     if form not in ("bezier", "simplified"):
         raise MotionFormatError(f"unknown Choregraphe form {form!r}", "use 'bezier' or 'simplified'")
