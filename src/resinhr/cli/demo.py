@@ -53,7 +53,9 @@ def register(app: typer.Typer) -> None:
             entry = {"duration_s": tl.duration, "keys": tl.key_count, "violations": [v.to_dict() for v in violations]}
             summary["motions"][name] = entry
             if not violations:
-                console.print(f"[green]✓[/] {name}: feasible — {tl.duration:.2f} s, {tl.key_count} keys (verified in {ms:.1f} ms)")
+                console.print(
+                    f"[green]✓[/] {name}: feasible — {tl.duration:.2f} s, {tl.key_count} keys (verified in {ms:.1f} ms)"
+                )
                 continue
             console.print(violations_table(violations, f"✗ {name}: {len(violations)} violations"))
             result = repair(tl, violations, ctx)

@@ -154,6 +154,15 @@ class _Verifier:
                 limit=float(self.cfg.max_total_keys),
             )
             return self.out
+        # absurd but finite inputs (1e300 rad) may overflow in the curve algebra; the range check
+        # still flags them, so the floating-point warnings carry no information
+        with np.errstate(over="ignore", invalid="ignore"):
+            self._checks()
+        self.out.sort(key=lambda v: (v.time if v.time is not None else -1.0, v.kind.value, v.joint or ""))
+        return self.out
+
+    def _checks(self) -> None:
+        tl = self.tl
         self._pose_jump()
         self._duration()
         self._forbidden()
@@ -164,8 +173,6 @@ class _Verifier:
         self._coupled(curves)
         if self.ctx.check_collision or self.ctx.check_balance:
             self._kinematics(curves)
-        self.out.sort(key=lambda v: (v.time if v.time is not None else -1.0, v.kind.value, v.joint or ""))
-        return self.out
 
     # -- bookkeeping checks -----------------------------------------------------------------------
 

@@ -90,14 +90,21 @@ def segment_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndar
     c = (d1 * r).sum(axis=0)
     b = (d1 * d2).sum(axis=0)
     eps = 1e-12
-    a_safe = np.where(a > eps, a, 1.0)
-    e_safe = np.where(e > eps, e, 1.0)
+    deg1 = a <= eps
+    deg2 = e <= eps
+    a_safe = np.where(deg1, 1.0, a)
+    e_safe = np.where(deg2, 1.0, e)
     denom = a * e - b * b
     s = np.where(denom > eps, np.clip((b * f - c * e) / np.where(denom > eps, denom, 1.0), 0.0, 1.0), 0.0)
     t = (b * s + f) / e_safe
-    # clamp t to the segment, then recompute s for the clamped t
+    # t outside the second segment: clamp it and recompute s for the clamped t
     s = np.where(t < 0.0, np.clip(-c / a_safe, 0.0, 1.0), np.where(t > 1.0, np.clip((b - c) / a_safe, 0.0, 1.0), s))
     t = np.clip(t, 0.0, 1.0)
+    # degenerate segments (points)
+    s = np.where(deg2, np.clip(-c / a_safe, 0.0, 1.0), s)
+    t = np.where(deg2, 0.0, t)
+    t = np.where(deg1, np.clip(f / e_safe, 0.0, 1.0), t)
+    s = np.where(deg1, 0.0, s)
     diff = (p1 + d1 * s) - (p2 + d2 * t)
     return np.sqrt((diff * diff).sum(axis=0))
 

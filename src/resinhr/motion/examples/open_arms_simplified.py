@@ -1,6 +1,7 @@
 # Choregraphe simplified export in Python.
 # Written by resinhr; NAO V6 (NAOqi 2.8).
 from naoqi import ALProxy
+
 names = list()
 times = list()
 keys = list()
@@ -34,9 +35,9 @@ times.append([0.8, 1.8])
 keys.append([0.5, 1.01])
 
 try:
-  # uncomment the following line and modify the IP if you use this script outside Choregraphe.
-  # motion = ALProxy("ALMotion", IP, 9559)
-  motion = ALProxy("ALMotion")
-  motion.angleInterpolation(names, keys, times, True)
+    # uncomment the following line and modify the IP if you use this script outside Choregraphe.
+    # motion = ALProxy("ALMotion", IP, 9559)
+    motion = ALProxy("ALMotion")
+    motion.angleInterpolation(names, keys, times, True)
 except BaseException as err:
-  print(err)
+    print(err)

@@ -165,15 +165,21 @@ def _play_form(source: str) -> tuple[str, str]:
     return "bezier", "times-keys"
 
 
+def _exact(x: float) -> str:
+    """Times and angles: the shortest text that reads back as the same float."""
+    return repr(float(x) + 0.0)
+
+
 def _fmt(x: float) -> str:
-    # ten significant digits read like an export and keep curves equal to 1e-10 after a round trip
+    """Handles are computed (thirds of intervals): ten significant digits read like an export and
+    keep the curve equal to 1e-10 rad after a round trip."""
     return format(float(x) + 0.0, ".10g")
 
 
 def dump_choregraphe(timeline: Timeline, form: str = "bezier", python: int = 3) -> str:
     """A script in Choregraphe's export layout (``bezier`` or ``simplified``) for Python 2 or 3.
 
-    Numbers keep ten significant digits, so a file read back draws the same curve to 1e-10 rad.
+    Times and angles are written exactly; handles to ten significant digits (the same curve to 1e-10).
     """
     if form not in ("bezier", "simplified"):
         raise MotionFormatError(f"unknown Choregraphe form {form!r}", "use 'bezier' or 'simplified'")
@@ -189,14 +195,14 @@ def dump_choregraphe(timeline: Timeline, form: str = "bezier", python: int = 3) 
     ]
     for n, t, k in zip(names, times, keys, strict=True):
         out.append(f'names.append("{n}")')
-        out.append("times.append([" + ", ".join(_fmt(x) for x in t) + "])")
+        out.append("times.append([" + ", ".join(_exact(x) for x in t) + "])")
         if form == "bezier":
             parts = [
-                f"[{_fmt(a)}, [3, {_fmt(l1)}, {_fmt(l2)}], [3, {_fmt(r1)}, {_fmt(r2)}]]"
+                f"[{_exact(a)}, [3, {_fmt(l1)}, {_fmt(l2)}], [3, {_fmt(r1)}, {_fmt(r2)}]]"
                 for a, (_, l1, l2), (_, r1, r2) in k
             ]
         else:
-            parts = [_fmt(a) for a in k]
+            parts = [_exact(a) for a in k]
         out.append("keys.append([" + ", ".join(parts) + "])")
         out.append("")
     call = (

@@ -1,0 +1,7 @@
+names = list()
+times = list()
+keys = list()
+names.append("HeadYaw")
+times.append([1.0])
+keys.append([0.3])
+motion.angleInterpolation(names, keys, times, False)

@@ -1,0 +1,2 @@
+print("hello")
+x = 1 + 2

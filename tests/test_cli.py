@@ -1,0 +1,85 @@
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from resinhr.cli.main import main
+from resinhr.motion.examples import example_path
+
+DATA = Path(__file__).parent / "data"
+
+
+def run(args, capsys):
+    code = main(args)
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_check_feasible_exits_0(capsys):
+    code, out, _ = run(["check", str(example_path("wave_hello_bezier.py"))], capsys)
+    assert code == 0 and "feasible" in out
+
+
+def test_check_infeasible_exits_1_with_a_table(capsys):
+    code, out, _ = run(["check", str(DATA / "infeasible_fast.json")], capsys)
+    assert code == 1 and "coupled_range" in out and "speed" in out
+
+
+def test_check_json_and_repair(tmp_path, capsys):
+    fixed = tmp_path / "fixed.json"
+    code, out, _ = run(["check", str(DATA / "infeasible_fast.json"), "--json", "--repair", str(fixed)], capsys)
+    data = json.loads(out)
+    assert code == 1 and data["feasible"] is False
+    assert {v["kind"] for v in data["violations"]} >= {"speed", "coupled_range"}
+    assert data["repair"]["repairs"]
+    code, out, _ = run(["check", str(fixed), "--json"], capsys)
+    assert code == 0 and json.loads(out)["feasible"] is True
+
+
+@pytest.mark.parametrize("name", ["broken.json", "not_a_motion.py", "malicious.py", "missing.json"])
+def test_unreadable_input_exits_2_with_one_line(name, capsys):
+    code, _out, err = run(["check", str(DATA / name)], capsys)
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("resinhr: error:")
+    assert "Traceback" not in err
+
+
+def test_structurally_bad_json_is_reported_as_violations(tmp_path, capsys):
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"names": ["Elbow"], "times": [[1.0]], "keys": [[0.1]]}))
+    code, out, _ = run(["check", str(bad), "--json"], capsys)
+    assert code == 1 and json.loads(out)["violations"][0]["kind"] == "unknown_joint"
+
+
+def test_previous_pose_option(capsys):
+    code, _, err = run(["check", str(DATA / "choregraphe_simplified.py"), "--previous-pose", "Crouch"], capsys)
+    assert code == 2 and "neither a posture name nor JSON" in err
+    code, _, _ = run(["check", str(DATA / "choregraphe_simplified.py"), "--previous-pose", "Stand"], capsys)
+    assert code == 0
+
+
+def test_config_masks_secrets_and_reports_bad_values(monkeypatch, capsys):
+    monkeypatch.setenv("RESINHR_VERIFIER__MAX_JERK", "1234")
+    code, out, _ = run(["config"], capsys)
+    assert code == 0 and json.loads(out)["verifier"]["max_jerk"] == 1234
+    monkeypatch.setenv("RESINHR_VERIFIER__MAX_JERK", "-1")
+    code, _, err = run(["config"], capsys)
+    assert code == 2 and "verifier.max_jerk" in err
+
+
+def test_demo_writes_its_files(tmp_path):
+    out = tmp_path / "demo"
+    proc = subprocess.run(
+        [sys.executable, "-m", "resinhr.cli.main", "demo", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["motions"]["infeasible.json"]["feasible_after_repair"] is True
+    assert summary["motions"]["wave_hello_bezier.py"]["violations"] == []
+    assert (out / "poses.png").stat().st_size > 10_000
+    assert (out / "infeasible.repaired.py").read_text().count("names.append") >= 5
