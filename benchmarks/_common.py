@@ -1,0 +1,50 @@
+"""Timing helpers shared by the benchmarks: medians over repeats, and what machine ran them."""
+
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import time
+from collections.abc import Callable
+
+
+def machine() -> str:
+    cpu = platform.processor() or "unknown CPU"
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    import numpy
+
+    return f"{platform.system()} {platform.machine()}, {cpu}, {os.cpu_count()} CPUs, Python {platform.python_version()}, numpy {numpy.__version__}"
+
+
+def measure(fn: Callable[[], object], repeats: int = 200, warmup: int = 10) -> dict[str, float]:
+    """Median, p90 and min wall time of ``fn`` in milliseconds."""
+    for _ in range(warmup):
+        fn()
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        samples.append((time.perf_counter() - t0) * 1000.0)
+    samples.sort()
+    return {
+        "p50_ms": statistics.median(samples),
+        "p90_ms": samples[int(0.9 * (len(samples) - 1))],
+        "min_ms": samples[0],
+    }
+
+
+def report(name: str, stats: dict[str, float], budget_ms: float | None = None) -> bool:
+    ok = budget_ms is None or stats["p50_ms"] <= budget_ms
+    budget = "" if budget_ms is None else f"  budget {budget_ms:g} ms: {'met' if ok else 'NOT met'}"
+    print(
+        f"{name:<48} p50 {stats['p50_ms']:8.3f} ms  p90 {stats['p90_ms']:8.3f} ms  min {stats['min_ms']:8.3f} ms{budget}"
+    )
+    return ok
