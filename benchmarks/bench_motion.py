@@ -13,13 +13,12 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import machine, measure, report  # noqa: E402
-
-from resinhr.core.config import DEFAULT_FORBIDDEN  # noqa: E402
-from resinhr.motion.timeline import Timeline  # noqa: E402
-from resinhr.motion.verifier import VerifyContext, verify  # noqa: E402
-from resinhr.robot.body import default_body  # noqa: E402
-from resinhr.robot.kinematics import forward_kinematics  # noqa: E402
+from _common import machine, measure, report
+from resinhr.core.config import DEFAULT_FORBIDDEN
+from resinhr.motion.timeline import Timeline
+from resinhr.motion.verifier import VerifyContext, verify
+from resinhr.robot.body import default_body
+from resinhr.robot.kinematics import forward_kinematics
 
 
 def five_second_timeline(seed: int = 1) -> Timeline:

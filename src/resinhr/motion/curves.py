@@ -128,54 +128,87 @@ class CurveSet:
             u[nonlin] = un
         return u
 
+    @cached_property
+    def _eval_table(self) -> dict[str, np.ndarray]:
+        """Segments plus one hold segment after each curve's last key, laid out for evaluation.
+
+        Joint j's breakpoints are shifted by j·span (span longer than any curve), so a single
+        searchsorted over all joints lands every query in its own joint's segment, the hold
+        included, with no clipping.
+        """
+        J = len(self.joints)
+        counts = np.diff(self.seg_start)
+        span = float(self.t1.max()) + 1.0 if len(self.t1) else 1.0
+        # index of each regular segment in the table: its own row plus one hold row per earlier joint
+        rows = np.arange(len(self.t0)) + np.repeat(np.arange(J), counts)
+        hold_rows = self.seg_start[1:] + np.arange(J)
+        n = len(self.t0) + J
+        t0 = np.empty(n)
+        t0[rows] = self.t0
+        t0[hold_rows] = self.t1[self.seg_start[1:] - 1]
+        joint = np.empty(n, dtype=np.int64)
+        joint[rows] = self.segment_joint
+        joint[hold_rows] = np.arange(J)
+        table = {"t0": t0, "shifted": t0 + joint * span, "span": np.array(span)}
+        for k, c in enumerate(self.poly):
+            col = np.zeros(n)
+            col[rows] = c
+            if k == 0:
+                col[hold_rows] = self.end_angle
+            table[f"p{k}"] = col
+        nonlin = np.zeros(n, dtype=bool)
+        nonlin[rows] = ~self.time_linear
+        table["nonlin"] = nonlin
+        table["row_of_seg"] = rows
+        # a joint whose every segment is flat at one angle needs no evaluation at all
+        # (the power-basis conversion leaves ~1e-16 residues on flat segments, hence the tolerance)
+        wiggle = np.abs(self.ca[:, 1]) + np.abs(self.ca[:, 2]) + np.abs(self.ca[:, 3])
+        flat = (wiggle <= 1e-12) & (np.abs(self.poly[0] - self.end_angle[self.segment_joint]) <= 1e-12)
+        table["constant"] = np.logical_and.reduceat(flat, self.seg_start[:-1]) if len(flat) else np.zeros(J, bool)
+        return table
+
     def evaluate(
         self, times: np.ndarray, derivatives: int = 3, columns: np.ndarray | None = None
     ) -> tuple[np.ndarray, ...]:
         """Angles and up to three time derivatives at ``times``: arrays (N, J), or (N, len(columns))
-        for the joint indices in ``columns``.
-
-        One searchsorted over all joints at once: each joint's breakpoints are shifted by a multiple
-        of a span longer than any curve, which keeps the concatenation sorted.
-        """
+        for the joint indices in ``columns``."""
         times = np.asarray(times, dtype=float)
-        cols = np.arange(len(self.joints)) if columns is None else np.asarray(columns, dtype=int)
+        cols = np.arange(len(self.joints)) if columns is None else np.asarray(columns, dtype=np.int64)
         n, J = len(times), len(cols)
+        out = [np.zeros((J, n)) for _ in range(derivatives + 1)]
         if J == 0 or n == 0:
-            return tuple(np.zeros((n, J)) for _ in range(derivatives + 1))
-        span = float(max(self.t1.max(), times.max(), 0.0)) + 1.0
-        shifted = self.t0 + self.segment_joint * span
-        tq = np.clip(times, 0.0, None)
-        query = (tq[None, :] + (cols * span)[:, None]).ravel()  # (J*N,) joint-major
-        seg = np.searchsorted(shifted, query, side="right") - 1
-        lo = np.repeat(self.seg_start[cols], n)
-        hi = np.repeat(self.seg_start[cols + 1] - 1, n)
-        seg = np.clip(seg, lo, hi)
-        tt = np.tile(tq, J)
-        vals = self._eval_segments(seg, tt, derivatives)
-        after = tt >= self.t1[hi]
-        out = []
-        for k in range(derivatives + 1):
-            col = np.where(after, np.repeat(self.end_angle[cols], n) if k == 0 else 0.0, vals[k])
-            out.append(col.reshape(J, n).T)
-        return tuple(out)
+            return tuple(o.T for o in out)
+        tab = self._eval_table
+        const = tab["constant"][cols]
+        out[0][const] = self.end_angle[cols[const]][:, None]
+        moving = np.flatnonzero(~const)
+        if len(moving):
+            mc = cols[moving]
+            tq = np.clip(times, 0.0, None)
+            query = (tq[None, :] + (mc * tab["span"])[:, None]).ravel()  # joint-major
+            seg = np.searchsorted(tab["shifted"], query, side="right") - 1
+            tt = np.tile(tq, len(mc))
+            vals = self._eval_rows(seg, tt, derivatives)
+            for k in range(derivatives + 1):
+                out[k][moving] = vals[k].reshape(len(mc), n)
+        return tuple(o.T for o in out)
 
-    def _eval_segments(self, seg: np.ndarray, t: np.ndarray, derivatives: int) -> list[np.ndarray]:
-        tau = t - self.t0[seg]
-        p0, p1, p2, p3 = (c[seg] for c in self.poly)
-        res = [p0 + tau * (p1 + tau * (p2 + tau * p3))]
+    def _eval_rows(self, row: np.ndarray, t: np.ndarray, derivatives: int) -> list[np.ndarray]:
+        tab = self._eval_table
+        tau = t - tab["t0"][row]
+        p1, p2, p3 = tab["p1"][row], tab["p2"][row], tab["p3"][row]
+        res = [tab["p0"][row] + tau * (p1 + tau * (p2 + tau * p3))]
         if derivatives >= 1:
             res.append(p1 + tau * (2.0 * p2 + 3.0 * tau * p3))
         if derivatives >= 2:
             res.append(2.0 * p2 + 6.0 * tau * p3)
         if derivatives >= 3:
             res.append(6.0 * p3)
-            res[3] = np.broadcast_to(res[3], tau.shape)
-        nonlin = ~self.time_linear[seg]
+        nonlin = tab["nonlin"][row]
         if nonlin.any():  # Bezier-parametrised time: solve t(u), then the chain rule
-            sub = seg[nonlin]
-            exact = self.derivatives_at(sub, self._solve_u(sub, t[nonlin]), derivatives)
+            seg_of_row = np.searchsorted(tab["row_of_seg"], row[nonlin])
+            exact = self.derivatives_at(seg_of_row, self._solve_u(seg_of_row, t[nonlin]), derivatives)
             for k in range(derivatives + 1):
-                res[k] = np.array(res[k])
                 res[k][nonlin] = exact[k]
         return res
 
@@ -208,6 +241,12 @@ class CurveSet:
 
     def angle_extremes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Per segment: min angle, its u; max angle, its u (exact: roots of da/du)."""
+        if "_extremes" in self.__dict__:
+            return self.__dict__["_extremes"]
+        self.__dict__["_extremes"] = result = self._angle_extremes()
+        return result
+
+    def _angle_extremes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         ca = self.ca
         cands = [np.zeros(len(ca)), np.ones(len(ca))]
         # da/du = c1 + 2 c2 u + 3 c3 u^2
@@ -266,6 +305,18 @@ class CurveSet:
                 res[2 * k][nonlin] = np.abs(arr[rows, i])
                 res[2 * k + 1][nonlin] = U[rows, i]
         return tuple(res)
+
+    @cached_property
+    def joint_extremes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each joint's lowest and highest angle over its whole curve (exact)."""
+        mins, _, maxs, _ = self.angle_extremes()
+        starts = self.seg_start[:-1]
+        return np.minimum.reduceat(mins, starts), np.maximum.reduceat(maxs, starts)
+
+    @property
+    def constant(self) -> np.ndarray:
+        """Joints whose curve never leaves its start angle."""
+        return self._eval_table["constant"]
 
     @cached_property
     def segment_joint(self) -> np.ndarray:

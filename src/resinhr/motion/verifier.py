@@ -26,7 +26,7 @@ from resinhr.core.errors import MotionFormatError, ResinError
 from resinhr.core.violations import Violation, ViolationKind
 from resinhr.motion.keys import KeyLimits
 from resinhr.motion.timeline import Timeline
-from resinhr.robot.balance import SupportPolygon, support_polygon, support_state
+from resinhr.robot.balance import SupportPolygon, support_box_margin, support_polygon, support_state
 from resinhr.robot.body import NaoBody, default_body
 from resinhr.robot.collision import COLLISION_PAIRS, clearance_matrix
 from resinhr.robot.kinematics import CHAIN_BY_NAME, CHAINS, ChainFrames, chain_frames, stacked_chain_frames
@@ -170,6 +170,8 @@ class _Verifier:
         curves = tl.curves(self.start)
         self._ranges(curves)
         self._derivatives(curves)
+        if tl.duration > self.cfg.max_duration_s:
+            return  # already rejected for its length; sampling it could need unbounded memory
         self._coupled(curves)
         if self.ctx.check_collision or self.ctx.check_balance:
             self._kinematics(curves)
@@ -354,16 +356,37 @@ class _Verifier:
         return out
 
     def _moving_joints(self) -> set[str]:
-        """Joints whose keys leave the start pose (a track that only repeats it changes nothing)."""
+        """Joints whose curve leaves the start pose (a track that only repeats it changes nothing)."""
         if self._moving is None:
-            self._moving = {t.joint for t in self.tl.tracks if np.any(np.abs(t.angles - self.start[t.joint]) > 1e-12)}
+            cs = self.tl.curves(self.start)
+            self._moving = {name for name, const in zip(cs.joints, cs.constant, strict=True) if not const}
         return self._moving
+
+    def _span(self, cs: Any, joint: str) -> tuple[float, float]:
+        """Lowest and highest angle a joint takes during the motion."""
+        if joint not in cs.joints:
+            return self.start[joint], self.start[joint]
+        i = cs.joints.index(joint)
+        lo, hi = cs.joint_extremes
+        return float(lo[i]), float(hi[i])
+
+    def _coupled_safe(self, cs: Any, c: Any) -> bool:
+        """True when the joint's whole span fits the tightest coupled bounds over the driver's span:
+        then no sample can break them and the curves need not be sampled."""
+        d_lo, d_hi = self._span(cs, c.driver)
+        q_lo, q_hi = self._span(cs, c.joint)
+        inside = c.driver_points[(c.driver_points > d_lo) & (c.driver_points < d_hi)]
+        lows, highs = c.bounds(np.concatenate([[d_lo, d_hi], inside]))
+        m = self.cfg.range_margin
+        return q_lo >= float(lows.max()) + m and q_hi <= float(highs.min()) - m
 
     def _coupled(self, cs: Any) -> None:
         moving = self._moving_joints()
         ts: np.ndarray | None = None
         for c in self.body.coupled:
             if c.joint not in moving and c.driver not in moving:
+                continue
+            if self._coupled_safe(cs, c):
                 continue
             if ts is None:
                 ts = self._grid(self.cfg.sample_rate_hz)
@@ -444,7 +467,12 @@ class _Verifier:
             margins = np.array([support_state(_frame_slice(frames, i), 1).margin[0] for i in range(n)])
         else:
             legs = tuple(self.start[s.joint] for c in ("LLeg", "RLeg") for s in CHAIN_BY_NAME[c].steps)
-            margins = support_state(frames, n, _still_support(legs)).margin
+            polygon = _still_support(legs)
+            start_margin = float(support_state(_frame_slice(frames, 0), 1, polygon).margin[0])
+            limit = min(self.cfg.balance_margin_m, start_margin)
+            if support_box_margin(frames, polygon) >= limit:
+                return  # even the CoM's bounding box over the motion keeps the margin
+            margins = support_state(frames, n, polygon).margin
         limit = min(self.cfg.balance_margin_m, float(margins[0]))
         bad = margins < limit - 1e-9
         if bad.any():
@@ -476,13 +504,19 @@ def _still_support(legs: tuple[float, ...]) -> SupportPolygon:
 
 
 def _frame_slice(frames: dict[str, ChainFrames], i: int) -> dict[str, ChainFrames]:
+    """Frame i of every chain; still chains (one frame) are shared, with what they cache."""
+
     def pick(a: np.ndarray) -> np.ndarray:
         return a[:, i : i + 1] if a.shape[-1] > 1 else a
 
-    return {
+    def still(cf: ChainFrames) -> bool:
+        return next(iter(cf.positions.values())).shape[-1] == 1
+
+    return {k: cf for k, cf in frames.items() if still(cf)} | {
         k: ChainFrames(
             {p: pick(v) for p, v in cf.positions.items()},
             {r: (pick(ax[0]), pick(ax[1]), pick(ax[2])) for r, ax in cf.rotations.items()},
         )
         for k, cf in frames.items()
+        if not still(cf)
     }

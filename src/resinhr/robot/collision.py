@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -116,6 +117,16 @@ class PairClearance:
     clearance: np.ndarray  # (N,) surface-to-surface distance in metres, negative when interpenetrating
 
 
+@lru_cache(maxsize=8)
+def _pair_plan(pairs: tuple[tuple[str, str], ...]) -> tuple[tuple[str, ...], np.ndarray, np.ndarray, np.ndarray]:
+    names = tuple(sorted({x for pair in pairs for x in pair}))
+    pos = {k: i for i, k in enumerate(names)}
+    A = np.array([pos[a] for a, _ in pairs])
+    B = np.array([pos[b] for _, b in pairs])
+    radius = np.array([CAPSULE_BY_NAME[k].radius for k in names])
+    return names, A, B, radius
+
+
 def clearance_matrix(
     frames: Mapping[str, ChainFrames],
     n: int,
@@ -124,37 +135,46 @@ def clearance_matrix(
 ) -> np.ndarray:
     """Surface distance (m) of every capsule pair (rows) in every frame (columns).
 
-    Pairs whose swept bounding boxes stay more than ``far`` apart are not measured: their clearance
-    is reported as ``far``, a lower bound, which is all a margin check needs.
+    Two filters keep the exact segment distance for the pairs and frames that need it: a pair whose
+    swept bounding boxes stay more than ``far`` apart, and a frame where the capsules' bounding
+    spheres are more than ``far`` apart, are reported as ``far`` — a lower bound, which is all a
+    margin check below ``far`` needs.
     """
-    names = sorted({x for pair in pairs for x in pair})
-    pos = {k: i for i, k in enumerate(names)}
+    names, A, B, radius = _pair_plan(tuple(pairs))
     points: dict[str, np.ndarray] = {}
     axes: dict[str, tuple] = {}
     for cf in frames.values():
         points.update(cf.positions)
         axes.update(cf.rotations)
-    E = np.empty((len(names), 2, 3, n))
-    radius = np.empty(len(names))
+    K = len(names)
+    ends = np.empty((2, 3, K, n))  # endpoint a / b, xyz, capsule, frame
     for i, name in enumerate(names):
         c = CAPSULE_BY_NAME[name]
-        E[i, 0] = _point(points, axes, c.a_frame, c.a_offset)
-        E[i, 1] = _point(points, axes, c.b_frame, c.b_offset)
-        radius[i] = c.radius
-    lo = E.min(axis=(1, 3)) - radius[:, None]
-    hi = E.max(axis=(1, 3)) + radius[:, None]
-    A = np.array([pos[a] for a, _ in pairs])
-    B = np.array([pos[b] for _, b in pairs])
-    near = np.flatnonzero(np.all(lo[A] <= hi[B] + far, axis=1) & np.all(lo[B] <= hi[A] + far, axis=1))
+        ends[0, :, i] = _point(points, axes, c.a_frame, c.a_offset)
+        ends[1, :, i] = _point(points, axes, c.b_frame, c.b_offset)
+    lo = ends.min(axis=(0, 3)) - radius  # (3, K)
+    hi = ends.max(axis=(0, 3)) + radius
+    near = np.flatnonzero(np.all(lo[:, A] <= hi[:, B] + far, axis=0) & np.all(lo[:, B] <= hi[:, A] + far, axis=0))
     out = np.full((len(pairs), n), far)
-    if len(near):
-        a, b = A[near], B[near]
-
-        def flat(x: np.ndarray) -> np.ndarray:  # (M, 3, n) -> (3, M*n)
-            return x.transpose(1, 0, 2).reshape(3, -1)
-
-        d = segment_distance(flat(E[a, 0]), flat(E[a, 1]), flat(E[b, 0]), flat(E[b, 1]))
-        out[near] = d.reshape(len(near), n) - (radius[a] + radius[b])[:, None]
+    if not len(near):
+        return out
+    a, b = A[near], B[near]
+    pa, qa, pb, qb = ends[0][:, a], ends[1][:, a], ends[0][:, b], ends[1][:, b]  # (3, M, n)
+    # bounding spheres: centre at the segment's middle, radius half its length plus the capsule's
+    ca, cb = (pa + qa) * 0.5, (pb + qb) * 0.5
+    half_a = np.sqrt(((qa - pa) ** 2).sum(axis=0)) * 0.5
+    half_b = np.sqrt(((qb - pb) ** 2).sum(axis=0)) * 0.5
+    sphere_gap = np.sqrt(((ca - cb) ** 2).sum(axis=0)) - half_a - half_b - (radius[a] + radius[b])[:, None]
+    close = sphere_gap < far  # (M, n)
+    if close.any():
+        m_idx, f_idx = np.nonzero(close)
+        d = (
+            segment_distance(pa[:, m_idx, f_idx], qa[:, m_idx, f_idx], pb[:, m_idx, f_idx], qb[:, m_idx, f_idx])
+            - (radius[a] + radius[b])[m_idx]
+        )
+        block = np.full((len(near), n), far)
+        block[m_idx, f_idx] = np.minimum(d, far)
+        out[near] = block
     return out
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -138,51 +139,65 @@ def chain_frames(chain: Chain, angles: Mapping[str, np.ndarray], n: int) -> Chai
     return stacked_chain_frames((chain,), (angles,), n)[0]
 
 
-def stacked_chain_frames(
-    chains: Sequence[Chain], angles: Sequence[Mapping[str, np.ndarray]], n: int
-) -> list[ChainFrames]:
-    """Evaluate chains that share their axes (the left and right arm) in one pass, frames stacked."""
-    C = len(chains)
+@lru_cache(maxsize=16)
+def _stack_plan(chains: tuple[Chain, ...]) -> tuple[tuple[tuple[str, ...], tuple[Any, Any, Any]], ...]:
+    """Per step: each chain's joint name and, per axis, one offset (shared) or one per chain."""
     steps = chains[0].steps
     for ch in chains[1:]:
         if len(ch.steps) != len(steps) or any(a.axis != b.axis for a, b in zip(ch.steps, steps, strict=True)):
             raise ValueError(f"chains {chains[0].name} and {ch.name} do not share their axes")
+    plan = []
+    for k in range(len(steps)):
+        names = tuple(ch.steps[k].joint for ch in chains)
+        offs = []
+        for axis in range(3):
+            values = [ch.steps[k].offset[axis] for ch in chains]
+            offs.append(values[0] if all(v == values[0] for v in values) else np.asarray(values))
+        plan.append((names, tuple(offs)))
+    return tuple(plan)
+
+
+def stacked_chain_frames(
+    chains: Sequence[Chain], angles: Sequence[Mapping[str, np.ndarray]], n: int
+) -> list[ChainFrames]:
+    """Evaluate chains that share their axes (the left and right arm) in one pass, frames stacked.
+
+    Stacking halves the number of numpy calls, which is what a few hundred frames cost.
+    """
+    chains = tuple(chains)
+    C = len(chains)
+    plan = _stack_plan(chains)
     rows = C * n
     eye = np.eye(3)
     c0, c1, c2 = (np.repeat(eye[:, i : i + 1], rows, axis=1) for i in range(3))
     p = np.zeros((3, rows))
-
-    def offset_row(values: list[float]) -> np.ndarray | float:
-        if all(v == values[0] for v in values):
-            return values[0]
-        return np.repeat(np.asarray(values), n)
-
     positions: list[dict[str, np.ndarray]] = [{} for _ in chains]
     rotations: list[dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]] = [{} for _ in chains]
-    for k, step in enumerate(steps):
-        for axis_i, col in ((0, c0), (1, c1), (2, c2)):
-            o = offset_row([ch.steps[k].offset[axis_i] for ch in chains])
-            if not (isinstance(o, float) and o == 0.0):
+    slices = [slice(i * n, (i + 1) * n) for i in range(C)]
+
+    def column(q: Any) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        return q if q.shape == (n,) else np.broadcast_to(q, (n,))
+
+    for (names, offsets), step in zip(plan, chains[0].steps, strict=True):
+        for o, col in zip(offsets, (c0, c1, c2), strict=True):
+            if isinstance(o, np.ndarray):
+                p = p + np.repeat(o, n) * col
+            elif o:
                 p = p + o * col
-        if C > 1:
-            q = np.concatenate(
-                [
-                    np.broadcast_to(np.asarray(a[ch.steps[k].joint], dtype=float), (n,))
-                    for ch, a in zip(chains, angles, strict=True)
-                ]
-            )
+        if C == 1:
+            q = column(angles[0][names[0]])
         else:
-            q = np.broadcast_to(np.asarray(angles[0][step.joint], dtype=float), (n,))
+            q = np.concatenate([column(a[name]) for a, name in zip(angles, names, strict=True)])
         c0, c1, c2 = _rotate(c0, c1, c2, step.axis, q)
-        for i, ch in enumerate(chains):
-            name = ch.steps[k].joint
-            sl = slice(i * n, (i + 1) * n)
+        for i, name in enumerate(names):
+            sl = slices[i]
             positions[i][name] = p[:, sl]
             rotations[i][name] = (c0[:, sl], c1[:, sl], c2[:, sl])
     for i, ch in enumerate(chains):
         if ch.tip_name is not None:
             tx, ty, tz = ch.tip_offset
-            sl = slice(i * n, (i + 1) * n)
+            sl = slices[i]
             positions[i][ch.tip_name] = p[:, sl] + tx * c0[:, sl] + ty * c1[:, sl] + tz * c2[:, sl]
     return [ChainFrames(positions[i], rotations[i]) for i in range(C)]
 
