@@ -120,3 +120,14 @@ def test_messages_are_one_line_and_sorted_by_time():
     times = [x.time for x in v if x.time is not None]
     assert times == sorted(times)
     assert all(np.isfinite(x.value) for x in v if x.value is not None)
+
+
+def test_balance_with_still_legs_uses_exact_frames_when_the_bound_is_not_enough():
+    # arms alone cannot tip NAO from StandInit with the default margin; a stricter margin shows the check
+    arms_forward = Timeline.from_naoqi(["LShoulderPitch", "RShoulderPitch"], [[1.0], [1.0]], [[-0.3], [-0.3]])
+    strict = VerifyContext(config=VerifierConfig(balance_margin_m=0.045))
+    v = [x for x in verify(arms_forward, strict) if x.kind == V.BALANCE]
+    assert v and v[0].value < 0.045
+    assert V.BALANCE not in kinds(arms_forward)
+    arms_down = Timeline.from_naoqi(["LShoulderPitch", "RShoulderPitch"], [[1.0], [1.0]], [[1.5], [1.5]])
+    assert V.BALANCE not in kinds(arms_down, strict)
