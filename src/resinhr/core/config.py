@@ -9,7 +9,7 @@ from __future__ import annotations
 import os
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
@@ -74,9 +74,24 @@ class VerifierConfig(_Section):
         return v
 
 
+class SpeechConfig(_Section):
+    tts: Literal["espeak", "naoqi"] = Field("espeak", description="speech backend")
+    voice: str = Field("en-us", min_length=1, description="engine voice (espeak-ng voice name)")
+    espeak_library: Literal["auto", "system", "wheel"] = Field(
+        "auto", description="libespeak-ng to load: the system one when present (auto), or the wheel's"
+    )
+    naoqi_url: str = Field("tcp://127.0.0.1:9559", description="NAOqi endpoint for tts = naoqi")
+    naoqi_timeout_s: float = Field(60.0, gt=0.0, description="longest wait for TextDone after say()")
+    calibration_file: str | None = Field(
+        None, description="duration-model fit to use (default: the user data dir, else the packaged fit)"
+    )
+    play_audio: bool = Field(False, description="play espeak-ng speech on the speakers (sounddevice)")
+
+
 class ResinConfig(_Section):
     robot: RobotConfig = RobotConfig()
     verifier: VerifierConfig = VerifierConfig()
+    speech: SpeechConfig = SpeechConfig()
 
 
 def default_config_path() -> Path:

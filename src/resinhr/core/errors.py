@@ -44,3 +44,7 @@ class MotionFormatError(ResinError):
     ) -> None:
         super().__init__(message, hint)
         self.violations = list(violations)
+
+
+class SpeechError(ResinError):
+    """Speech cannot be produced: empty or unusable text, a TTS engine or a robot that fails."""

@@ -1,0 +1,55 @@
+"""Speech out: TTS backends with word and mark times, the emotion→voice mapping, duration prediction.
+
+``make_tts(config)`` builds the configured backend (espeak-ng by default, NAOqi for the robot);
+``duration_model(config, tts)`` loads the duration fit for it.
+"""
+
+from __future__ import annotations
+
+from resinhr.core.config import SpeechConfig
+from resinhr.core.errors import SpeechError
+from resinhr.core.speech import Emotion, Mark, Playback, SpeechClip, SpeechEvent, VoiceSettings, WordTiming
+from resinhr.speech.duration import DurationModel
+from resinhr.speech.prosody import DEFAULT_AFFECT, prosody_for
+from resinhr.speech.protocol import TTS
+from resinhr.speech.text import MarkRequest, parse_marks
+
+
+def make_tts(config: SpeechConfig | None = None) -> TTS:
+    config = config or SpeechConfig()
+    if config.tts == "naoqi":
+        from resinhr.speech.naoqi import NaoqiTTS
+
+        return NaoqiTTS(config.naoqi_url, timeout_s=config.naoqi_timeout_s)
+    from resinhr.speech.espeak import EspeakTTS
+    from resinhr.speech.playback import speaker_sink
+
+    return EspeakTTS(config.espeak_library, audio_sink=speaker_sink() if config.play_audio else None)
+
+
+def duration_model(config: SpeechConfig | None = None, tts: TTS | None = None) -> DurationModel:
+    from resinhr.speech.calibration import load_model
+
+    config = config or SpeechConfig()
+    engine = tts.engine_id if tts is not None else "espeak-ng"
+    return load_model(engine, config.voice, config.calibration_file)
+
+
+__all__ = [
+    "DEFAULT_AFFECT",
+    "TTS",
+    "DurationModel",
+    "Emotion",
+    "Mark",
+    "MarkRequest",
+    "Playback",
+    "SpeechClip",
+    "SpeechError",
+    "SpeechEvent",
+    "VoiceSettings",
+    "WordTiming",
+    "duration_model",
+    "make_tts",
+    "parse_marks",
+    "prosody_for",
+]
