@@ -135,8 +135,10 @@ class DurationModel:
             if 0 <= k < len(spans):
                 is_stop = re.match(r"[.!?…]", text[spans[k].end : pos].strip() or ",") is not None
                 pauses[k] += stop_cost if is_stop else comma_cost
+        # The constant term is the utterance's own silence, half before the first word, half after
+        # the last.
         lead = max(0.0, c[4] * ir) * 0.5
-        scale = (total - lead) / max(sum(weights) + sum(pauses) + lead, 1e-9)
+        scale = total / max(sum(weights) + sum(pauses) + 2 * lead, 1e-9)
         t = lead * scale
         words = []
         for w, wt, pause in zip(spans, weights, pauses, strict=True):
