@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from resinhr.core.config import load_config
 from resinhr.core.errors import SpeechError
 from resinhr.core.speech import VoiceSettings
 from resinhr.speech.calibration import (
@@ -26,12 +27,14 @@ from resinhr.speech.features import text_features
 from resinhr.speech.naoqi import NaoqiTTS
 from resinhr.speech.planning import timing_for_plan
 from resinhr.speech.prosody import prosody_for
+from resinhr.speech.protocol import TTS
 from resinhr.speech.text import MarkRequest, phrase_boundaries
 
 
 @pytest.fixture(scope="module")
 def tts() -> EspeakTTS:
-    return EspeakTTS()
+    # Through the config, so RESINHR_SPEECH__ESPEAK_LIBRARY=wheel|system picks the library under test.
+    return EspeakTTS(load_config().speech.espeak_library)
 
 
 @pytest.fixture(scope="module")
@@ -108,6 +111,7 @@ def test_planner_timing_says_where_it_came_from(tts: EspeakTTS, model: DurationM
     real = timing_for_plan("That sounds like a nice scene.", voice, tts, model)
     assert real.source == "synthesized" and real.has_audio
     nao = NaoqiTTS("tcp://127.0.0.1:1")  # never contacted: planning does not speak
+    assert isinstance(tts, TTS) and isinstance(nao, TTS)
     pred = timing_for_plan("That sounds like a nice scene.", voice, nao, model)
     assert pred.source == "predicted" and not pred.has_audio
     assert pred.duration == pytest.approx(real.duration, rel=0.2)

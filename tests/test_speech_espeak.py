@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from resinhr.core.clock import VirtualClock
+from resinhr.core.config import load_config
 from resinhr.core.errors import SpeechError
 from resinhr.core.speech import SpeechClip, VoiceSettings
 from resinhr.speech.espeak import EspeakTTS, engine
@@ -23,7 +24,8 @@ SENTENCE = "The quick brown fox jumps over the lazy dog, while the children laug
 
 @pytest.fixture(scope="module")
 def tts() -> EspeakTTS:
-    return EspeakTTS()
+    # Through the config, so RESINHR_SPEECH__ESPEAK_LIBRARY=wheel|system picks the library under test.
+    return EspeakTTS(load_config().speech.espeak_library)
 
 
 def median_f0(clip: SpeechClip) -> float:
