@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 
+from resinhr.core.config import load_config
 from resinhr.core.speech import SpeechClip, VoiceSettings
 from resinhr.speech.calibration import collect_samples, evaluate, load_model
 from resinhr.speech.corpus import load_corpus
@@ -203,7 +204,8 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--whisper-sentences", type=int, default=50)
     args = parser.parse_args()
-    tts = EspeakTTS()
+    # The library follows the config: RESINHR_SPEECH__ESPEAK_LIBRARY=wheel benchmarks the wheel's.
+    tts = EspeakTTS(load_config().speech.espeak_library)
     print(f"machine: {machine()}")
     print(f"engine: {tts.version}, sample rate {tts.sample_rate} Hz")
     bench_rtf(tts, args.runs)

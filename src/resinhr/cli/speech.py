@@ -137,7 +137,7 @@ def register(app: typer.Typer) -> None:
         items = load_corpus()
         if not tts.can_synthesize:
             typer.echo(
-                f"speaking {len(items) * 2} utterances on the robot; this takes several minutes", err=True
+                f"speaking {len(items) * 2} utterances on the robot; this takes about half an hour", err=True
             )
         samples = collect_samples(tts, items, voice=cfg.voice)
         fit = fit_from_samples(samples, tts.engine_id, cfg.voice)
