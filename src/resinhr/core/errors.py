@@ -42,3 +42,7 @@ class MotionFormatError(ResinError):
     def __init__(self, message: str, hint: str | None = None, violations: Sequence[Violation] = ()) -> None:
         super().__init__(message, hint)
         self.violations = list(violations)
+
+
+class SpeechError(ResinError):
+    """Speech cannot be produced: empty or unusable text, a TTS engine or a robot that fails."""
