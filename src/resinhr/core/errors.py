@@ -44,3 +44,19 @@ class MotionFormatError(ResinError):
     ) -> None:
         super().__init__(message, hint)
         self.violations = list(violations)
+
+
+class AudioInputError(ResinError):
+    """Audio given to perception is missing, empty, silent, not audio, truncated or too long."""
+
+
+class NoSpeechError(AudioInputError):
+    """The audio holds sound but no recognisable speech (no words found)."""
+
+
+class ModelUnavailableError(ResinError):
+    """A model or an optional package a backend needs is not installed or not found."""
+
+
+class AudioDeviceError(ResinError):
+    """A microphone or a robot's audio service cannot be opened or stopped delivering audio."""
