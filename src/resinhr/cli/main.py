@@ -24,9 +24,9 @@ err_console = Console(stderr=True, highlight=False)
 
 
 def _register_all() -> None:
-    from resinhr.cli import config_cmd
+    from resinhr.cli import config_cmd, perception
 
-    for module in (config_cmd,):
+    for module in (config_cmd, perception):
         module.register(app)
 
 

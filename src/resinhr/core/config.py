@@ -111,7 +111,7 @@ class FusionConfig(_Section):
         description="weights on prosodic z-scores for arousal (tilt: a flatter spectrum means effort)",
     )  # fmt: skip
     valence_features: dict[str, float] = Field(
-        default_factory=lambda: {"f0_range": 0.35, "hnr": 0.45, "speech_rate": 0.20},
+        default_factory=lambda: {"f0_range": 0.4, "hnr": 0.4, "speech_rate": 0.2},
         description="weights on prosodic z-scores for valence (a lively, clear voice reads as positive)",
     )
     prosody_gain: float = Field(0.8, gt=0.0, description="gain inside 10·tanh(gain·Σ w·z)")
@@ -181,7 +181,9 @@ class PerceptionConfig(_Section):
     asr_no_speech_prob: float = Field(
         0.6, ge=0.0, le=1.0, description="segments Whisper rates more likely non-speech than this are dropped"
     )
-    pitch_floor_hz: float = Field(75.0, gt=0.0)
+    pitch_floor_hz: float = Field(
+        60.0, gt=0.0, description="lowest F0 looked for (deep male voices reach 65 Hz)"
+    )
     pitch_ceiling_hz: float = Field(600.0, gt=0.0)
     speaker_register: Literal["pooled", "male", "female", "child"] = Field(
         "pooled", description="F0 norm the speaker is compared with; pooled when unknown"

@@ -29,6 +29,7 @@ from resinhr.core.turn import Prosody
 
 RATE = 16000
 _VOWEL_GROUPS = re.compile(r"[aeiouy]+")
+_OCTAVE_ERROR_ST = 10.0
 
 
 @dataclass(frozen=True)
@@ -126,7 +127,11 @@ def measure(
     voiced = f0 > 0
     voiced_fraction = float(voiced.mean()) if f0.size else 0.0
     if voiced.sum() >= 3:
-        p10, p50, p90 = np.percentile(f0[voiced], [10, 50, 90])
+        # frames an octave-ish away from the median are pitch-tracking errors (halving/doubling),
+        # and would otherwise dominate the range
+        semis = 12.0 * np.log2(f0[voiced] / np.median(f0[voiced]))
+        clean = f0[voiced][np.abs(semis) < _OCTAVE_ERROR_ST]
+        p10, p50, p90 = np.percentile(clean, [10, 50, 90])
         f0_median, f0_range = float(p50), float(12.0 * math.log2(p90 / p10))
     else:
         f0_median, f0_range = math.nan, math.nan

@@ -1,0 +1,243 @@
+"""Live speech in: capture one utterance from a stream of audio buffers and read it.
+
+The source is any iterator of sample buffers (a microphone through sounddevice, NAO's front
+microphone through ALAudioDevice, or a test's generator); time is an injected Clock. An utterance
+starts once ``live_min_speech_s`` of speech has been heard (the ``live_pre_roll_s`` before it is
+kept) and ends after ``live_end_silence_s`` of silence, when it reaches ``live_max_utterance_s``,
+or when the source ends. Speech and silence come from the streamed Silero VAD, frame by frame.
+"""
+
+from __future__ import annotations
+
+import queue
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from resinhr.core.clock import Clock, RealClock
+from resinhr.core.config import PerceptionConfig
+from resinhr.core.errors import AudioDeviceError, NoSpeechError
+from resinhr.core.turn import UserTurn
+from resinhr.perception.audio import Audio, audio_from_array
+from resinhr.perception.vad import RATE, WINDOW, StreamingVad
+
+
+@dataclass(frozen=True)
+class Captured:
+    """One utterance cut from a stream; times are seconds of stream audio."""
+
+    audio: Audio
+    stream_start: float  # where the kept audio starts in the stream
+    speech_onset: float
+    speech_offset: float
+    ended_by: str  # "silence", "max_length" or "end_of_stream"
+    detected_at_clock: float
+    started_at_clock: float
+
+
+class UtteranceDetector:
+    """Frame-by-frame end-of-utterance detection over 16 kHz mono buffers."""
+
+    def __init__(self, config: PerceptionConfig | None = None) -> None:
+        self.cfg = config or PerceptionConfig()
+        self._vad = StreamingVad()
+        self._chunks: list[np.ndarray] = []
+        self._base = 0  # stream sample index of self._chunks[0][0]
+        self._total = 0  # samples received
+        self._windows = 0  # VAD windows judged
+        self._run = 0  # consecutive speech windows while idle
+        self._silence = 0  # consecutive silent windows while in speech
+        self.onset: int | None = None  # first speech sample of the utterance
+        self.last_speech_end = 0
+        self.ended_by: str | None = None
+
+    @property
+    def in_speech(self) -> bool:
+        return self.onset is not None and self.ended_by is None
+
+    def _windows_for(self, seconds: float) -> int:
+        return max(1, int(np.ceil(seconds * RATE / WINDOW)))
+
+    def push(self, samples: np.ndarray) -> bool:
+        """Add a buffer; True once the utterance is complete."""
+        if self.ended_by is not None:
+            return True
+        x = np.asarray(samples, dtype=np.float32).reshape(-1)
+        self._chunks.append(x)
+        self._total += x.size
+        cfg = self.cfg
+        thr, neg = cfg.vad_threshold, max(cfg.vad_threshold - 0.15, 0.01)
+        need_speech = self._windows_for(cfg.live_min_speech_s)
+        need_silence = self._windows_for(cfg.live_end_silence_s)
+        for p in self._vad.feed(x):
+            w = self._windows
+            self._windows += 1
+            if self.onset is None:
+                self._run = self._run + 1 if p >= thr else 0
+                if self._run >= need_speech:
+                    self.onset = (w - self._run + 1) * WINDOW
+                    self.last_speech_end = (w + 1) * WINDOW
+                continue
+            if p >= thr:
+                self._silence = 0
+                self.last_speech_end = (w + 1) * WINDOW
+            elif p < neg:
+                self._silence += 1
+            if self._silence >= need_silence:
+                self.ended_by = "silence"
+                return True
+            if (w + 1) * WINDOW - self.onset >= cfg.live_max_utterance_s * RATE:
+                self.ended_by = "max_length"
+                return True
+        if self.onset is None:
+            self._trim_idle()
+        return False
+
+    def _trim_idle(self) -> None:
+        # while nobody speaks only the pre-roll (and a run being confirmed) can still be needed
+        keep = int((self.cfg.live_pre_roll_s + self.cfg.live_min_speech_s) * RATE) + 2 * WINDOW
+        while self._chunks and self._total - (self._base + self._chunks[0].size) >= keep:
+            self._base += self._chunks.pop(0).size
+
+    def finish(self) -> str:
+        """Close the utterance at the end of the stream; returns why it ended."""
+        if self.ended_by is None:
+            self.ended_by = "end_of_stream"
+        return self.ended_by
+
+    def utterance(self) -> tuple[np.ndarray, int, int, int]:
+        """(samples, first kept stream sample, speech onset, speech offset) of the utterance."""
+        if self.onset is None:
+            raise NoSpeechError("no speech was heard")
+        start = max(self._base, self.onset - int(self.cfg.live_pre_roll_s * RATE))
+        tail = int(self.cfg.vad_pad_s * RATE) + int(0.2 * RATE)  # a little air after the last word
+        stop = min(self._total, self.last_speech_end + tail)
+        buf = np.concatenate(self._chunks) if self._chunks else np.zeros(0, dtype=np.float32)
+        return buf[start - self._base : stop - self._base], start, self.onset, self.last_speech_end
+
+
+def _to_mono_float(buf: Any) -> np.ndarray:
+    x = np.asarray(buf)
+    if x.dtype == np.int16:
+        x = x.astype(np.float32) / 32768.0
+    x = x.astype(np.float32, copy=False)
+    return x.mean(axis=1) if x.ndim == 2 else x.reshape(-1)
+
+
+def capture_utterance(
+    source: Iterable[Any],
+    clock: Clock | None = None,
+    config: PerceptionConfig | None = None,
+    source_rate: int = RATE,
+) -> Captured:
+    """Read buffers (int16 or float, mono or (n, channels)) until one utterance is complete."""
+    cfg = config or PerceptionConfig()
+    clk = clock or RealClock()
+    det = UtteranceDetector(cfg)
+    resampler = None
+    if source_rate != RATE:
+        import soxr
+
+        resampler = soxr.ResampleStream(source_rate, RATE, 1, dtype="float32", quality="HQ")
+    t0 = clk.now()
+    for buf in source:
+        x = _to_mono_float(buf)
+        if resampler is not None:
+            x = resampler.resample_chunk(x)
+        if det.push(x):
+            break
+        if not det.in_speech and clk.now() - t0 > cfg.live_start_timeout_s:
+            raise NoSpeechError(
+                f"no speech heard within {cfg.live_start_timeout_s:g} s",
+                "speak towards the microphone, check its level, or raise perception.live_start_timeout_s",
+            )
+    else:
+        if det.onset is None:
+            raise NoSpeechError("the audio stream ended before anyone spoke", "check the audio source")
+        det.finish()
+    samples, start, onset, offset = det.utterance()
+    audio = audio_from_array(samples, RATE, cfg, source="live")
+    return Captured(
+        audio=audio,
+        stream_start=start / RATE,
+        speech_onset=onset / RATE,
+        speech_offset=offset / RATE,
+        ended_by=det.ended_by or "end_of_stream",
+        detected_at_clock=clk.now(),
+        started_at_clock=t0,
+    )
+
+
+def listen(
+    source: Iterable[Any],
+    clock: Clock | None = None,
+    config: PerceptionConfig | None = None,
+    source_rate: int = RATE,
+    perceiver: Any = None,
+) -> UserTurn:
+    """Capture one utterance from ``source`` and read it into a UserTurn (times from utterance start)."""
+    from dataclasses import replace
+
+    from resinhr.perception import get_perceiver
+
+    cfg = config or PerceptionConfig()
+    cap = capture_utterance(source, clock, cfg, source_rate)
+    turn = (perceiver or get_perceiver(cfg)).perceive(cap.audio)
+    evidence = dict(turn.evidence)
+    evidence["live"] = {
+        "ended_by": cap.ended_by,
+        "stream_start_s": round(cap.stream_start, 4),
+        "vad_onset_s": round(cap.speech_onset, 4),
+        "vad_offset_s": round(cap.speech_offset, 4),
+        "capture_clock_s": round(cap.detected_at_clock - cap.started_at_clock, 4),
+    }
+    return replace(turn, evidence=evidence)
+
+
+def microphone_source(
+    config: PerceptionConfig | None = None, device: int | str | None = None, block_s: float = 0.1
+) -> tuple[Iterator[np.ndarray], int]:
+    """Buffers from a local microphone (sounddevice / PortAudio) and their sample rate."""
+    cfg = config or PerceptionConfig()
+    try:
+        import sounddevice as sd
+    except (ImportError, OSError) as e:
+        raise AudioDeviceError(
+            f"cannot use the microphone: {e}",
+            "pip install sounddevice and install PortAudio (Debian: libportaudio2)",
+        ) from None
+    try:
+        info = sd.query_devices(device, "input")
+    except (ValueError, sd.PortAudioError) as e:
+        raise AudioDeviceError(
+            f"no usable input device ({e})",
+            "plug in a microphone or pass --device (list them: python -m sounddevice)",
+        ) from None
+    rate = int(info["default_samplerate"]) or RATE
+
+    def gen() -> Iterator[np.ndarray]:
+        q: queue.Queue[np.ndarray] = queue.Queue()
+
+        def callback(indata: np.ndarray, frames: int, time: Any, status: Any) -> None:
+            q.put(indata[:, 0].copy())
+
+        try:
+            stream = sd.InputStream(
+                samplerate=rate, channels=1, dtype="float32", blocksize=int(rate * block_s),
+                device=device, callback=callback,
+            )  # fmt: skip
+        except sd.PortAudioError as e:
+            raise AudioDeviceError(f"cannot open the microphone: {e}", "check --device") from None
+        with stream:
+            while True:
+                try:
+                    yield q.get(timeout=cfg.live_buffer_timeout_s)
+                except queue.Empty:
+                    raise AudioDeviceError(
+                        f"the microphone delivered no audio for {cfg.live_buffer_timeout_s:g} s",
+                        "check that it is connected and not used by another program",
+                    ) from None
+
+    return gen(), rate
