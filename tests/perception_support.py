@@ -20,10 +20,15 @@ import pytest
 
 ALSA_DIR = Path("/usr/share/sounds/alsa")
 ALSA_CLIPS = {
-    "Front_Center": "front center", "Front_Left": "front left", "Front_Right": "front right",
-    "Rear_Center": "rear center", "Rear_Left": "rear left", "Rear_Right": "rear right",
-    "Side_Left": "side left", "Side_Right": "side right",
-}  # fmt: skip
+    "Front_Center": "front center",
+    "Front_Left": "front left",
+    "Front_Right": "front right",
+    "Rear_Center": "rear center",
+    "Rear_Left": "rear left",
+    "Rear_Right": "rear right",
+    "Side_Left": "side left",
+    "Side_Right": "side right",
+}
 
 
 def alsa_clip(name: str) -> Path:
@@ -39,8 +44,10 @@ def espeak(text: str, path: Path, pitch: int = 50, speed: int = 160, voice: str 
         pytest.skip("espeak-ng missing: install the Debian package espeak-ng (scripts/setup.sh does)")
     subprocess.run(
         [exe, "-v", voice, "-p", str(pitch), "-s", str(speed), "-w", str(path), text],
-        check=True, capture_output=True, timeout=30,
-    )  # fmt: skip
+        check=True,
+        capture_output=True,
+        timeout=30,
+    )
     return path
 
 
@@ -54,9 +61,21 @@ def pyannote_sample() -> tuple[Path, Path]:
     dl = base / "wheel"
     try:
         subprocess.run(
-            [sys.executable, "-m", "pip", "download", "--no-deps", "--quiet", "-d", str(dl), "pyannote.audio"],
-            check=True, capture_output=True, timeout=180,
-        )  # fmt: skip
+            [
+                sys.executable,
+                "-m",
+                "pip",
+                "download",
+                "--no-deps",
+                "--quiet",
+                "-d",
+                str(dl),
+                "pyannote.audio",
+            ],
+            check=True,
+            capture_output=True,
+            timeout=180,
+        )
     except (subprocess.CalledProcessError, subprocess.TimeoutExpired) as e:
         pytest.skip(f"cannot fetch the pyannote.audio wheel from the package registry: {e}")
     wheel = next(dl.glob("pyannote*.whl"))

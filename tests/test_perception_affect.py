@@ -44,7 +44,9 @@ def test_negation_flips_valence_and_hides_the_emotion_word() -> None:
 
 
 def test_lexicon_names_the_emotion() -> None:
-    assert max(analyze_text("I am so sad and lonely.").lexicon_shares.items(), key=lambda kv: kv[1])[0] == "SAD"
+    assert (
+        max(analyze_text("I am so sad and lonely.").lexicon_shares.items(), key=lambda kv: kv[1])[0] == "SAD"
+    )
     assert analyze_text("I'm scared, I am terrified.").lexicon_shares.get("FEARFUL", 0) > 0.5
     happy = analyze_text("What a joy, I am glad.")
     assert happy.lexicon_shares["HAPPY"] > 0.5 and happy.arousal is not None and happy.arousal > 2
@@ -168,7 +170,7 @@ def test_categories_follow_the_circumplex_and_the_lexicon() -> None:
     # angry and fearful share the negative, aroused quadrant: the words decide
     assert classify(-5.5, 6.5, {"FEARFUL": 1.0}, cfg)[0] is Emotion.FEARFUL
     assert classify(-5.5, 6.5, {"ANGRY": 1.0}, cfg)[0] is Emotion.ANGRY
-    label, p, probs = classify(7.0, 5.0, {}, cfg)
+    _label, p, probs = classify(7.0, 5.0, {}, cfg)
     assert p == max(probs.values()) and sum(probs.values()) == pytest.approx(1.0, abs=1e-3)
 
 
@@ -199,17 +201,32 @@ def test_config_sections_and_environment() -> None:
 
 def make_turn(**kw: object) -> UserTurn:
     base: dict[str, object] = dict(
-        transcript="hi", words=(Word("hi", 0.1, 0.4),), language="en", emotion=Emotion.HAPPY,
-        emotion_confidence=0.7, valence=5.0, arousal=3.0, duration=0.3, speech_start=0.1, speech_end=0.4,
-        audio_duration=1.0, prosody=None, backend="test",
-    )  # fmt: skip
+        transcript="hi",
+        words=(Word("hi", 0.1, 0.4),),
+        language="en",
+        emotion=Emotion.HAPPY,
+        emotion_confidence=0.7,
+        valence=5.0,
+        arousal=3.0,
+        duration=0.3,
+        speech_start=0.1,
+        speech_end=0.4,
+        audio_duration=1.0,
+        prosody=None,
+        backend="test",
+    )
     base.update(kw)
     return UserTurn(**base)  # type: ignore[arg-type]
 
 
 def test_turn_validates_ranges_and_serialises() -> None:
     d = make_turn().to_dict()
-    assert d["emotion"] == "HAPPY" and d["words"][0] == {"text": "hi", "start": 0.1, "end": 0.4, "probability": 1.0}
+    assert d["emotion"] == "HAPPY" and d["words"][0] == {
+        "text": "hi",
+        "start": 0.1,
+        "end": 0.4,
+        "probability": 1.0,
+    }
     json.dumps(d)
     with pytest.raises(ValueError):
         make_turn(valence=11.0)

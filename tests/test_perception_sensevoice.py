@@ -35,7 +35,13 @@ def test_single_segment() -> None:
     r = parse_rich_transcription(REAL_TAGS["happy"])
     assert len(r.segments) == 1
     s = r.segments[0]
-    assert (s.language, s.emotion, s.emotion_tag, s.event, s.itn) == ("en", Emotion.HAPPY, "HAPPY", "Speech", False)
+    assert (s.language, s.emotion, s.emotion_tag, s.event, s.itn) == (
+        "en",
+        Emotion.HAPPY,
+        "HAPPY",
+        "Speech",
+        False,
+    )
     assert r.text == "i am so glad you came to see me today"
     assert r.emotion is Emotion.HAPPY and r.language == "en" and r.has_speech
 
@@ -54,7 +60,9 @@ def test_events_without_speech() -> None:
     ns = parse_rich_transcription(REAL_TAGS["nospeech"])
     assert ns.language == "nospeech" and ns.segments[0].event == "Event_UNK" and not ns.has_speech
     laugh = parse_rich_transcription(REAL_TAGS["yue_laugh"])
-    assert laugh.segments[0].event == "Laughter" and laugh.language == "yue" and laugh.emotion is Emotion.HAPPY
+    assert (
+        laugh.segments[0].event == "Laughter" and laugh.language == "yue" and laugh.emotion is Emotion.HAPPY
+    )
 
 
 def test_merged_segments_take_the_emotion_of_most_text() -> None:
@@ -143,9 +151,20 @@ def test_turn_from_real_tags_on_real_audio(tmp_path: Path) -> None:
 
 def test_cli_without_model_is_one_line(tmp_path: Path) -> None:
     r = subprocess.run(
-        [sys.executable, "-m", "resinhr.cli.main", "perceive", str(alsa_clip("Front_Left")), "--backend", "sensevoice"],
-        capture_output=True, text=True, timeout=60, env={"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)},
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "resinhr.cli.main",
+            "perceive",
+            str(alsa_clip("Front_Left")),
+            "--backend",
+            "sensevoice",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)},
+    )
     assert r.returncode == 2
     assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
     assert "SenseVoice" in r.stderr and "RESINHR_PERCEPTION__SENSEVOICE_MODEL" in r.stderr

@@ -112,7 +112,10 @@ class UtteranceDetector:
         if self.onset is None:
             raise NoSpeechError("no speech was heard")
         start = max(self._base, self.onset - int(self.cfg.live_pre_roll_s * RATE))
-        tail = int(self.cfg.vad_pad_s * RATE) + int(0.2 * RATE)  # a little air after the last word
+        # enough trailing silence for the file VAD to close the last region (it needs
+        # vad_min_silence_s of it), or the utterance would seem to run to the end of the capture
+        cfg = self.cfg
+        tail = int(min(cfg.live_end_silence_s, cfg.vad_min_silence_s + cfg.vad_pad_s + 0.1) * RATE)
         stop = min(self._total, self.last_speech_end + tail)
         buf = np.concatenate(self._chunks) if self._chunks else np.zeros(0, dtype=np.float32)
         return buf[start - self._base : stop - self._base], start, self.onset, self.last_speech_end

@@ -9,14 +9,18 @@ from __future__ import annotations
 import time
 from typing import Any
 
+import numpy as np
+
 from resinhr.core.config import PerceptionConfig
 from resinhr.core.errors import NoSpeechError
 from resinhr.core.turn import UserTurn
 from resinhr.perception import asr, vad
 from resinhr.perception.audio import Audio
 from resinhr.perception.fusion import fuse
-from resinhr.perception.prosody import count_syllables, load_norms, measure
+from resinhr.perception.prosody import count_syllables, measure
 from resinhr.perception.text_affect import analyze_text
+
+RATE = 16000
 
 
 class OfflinePerceiver:
@@ -28,9 +32,11 @@ class OfflinePerceiver:
         self.config = config or PerceptionConfig()
 
     def warm_up(self) -> None:
-        asr.get_model(self.config)
-        vad._model()
-        load_norms(self.config)
+        """Load every model and run each once: their first call allocates (about 0.5 s here)."""
+        quiet = np.random.default_rng(0).normal(0.0, 1e-3, RATE).astype(np.float32)
+        vad.speech_regions(quiet, self.config)
+        asr.transcribe(quiet[: RATE // 2], config=self.config)
+        measure(quiet, 0.0, 1.0, 1, self.config)
         analyze_text("warm up", self.config.fusion)
 
     def perceive(self, audio: Audio) -> UserTurn:

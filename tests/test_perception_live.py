@@ -1,0 +1,235 @@
+"""Live capture: end-of-utterance detection on streamed buffers, a virtual clock, and NAO's
+microphone through a stand-in ALAudioDevice served over the real qi protocol on loopback."""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+import soundfile as sf
+
+from perception_support import alsa_clip, energy_span, espeak
+from resinhr.core.clock import VirtualClock
+from resinhr.core.config import PerceptionConfig
+from resinhr.core.errors import AudioDeviceError, NoSpeechError
+from resinhr.perception.live import capture_utterance, listen
+from resinhr.perception.ser_eval import word_errors
+
+BUFFER_S = 0.17  # ALAudioDevice's buffer length
+
+
+def clip16(name: str) -> np.ndarray:
+    x, rate = sf.read(str(alsa_clip(name)), dtype="int16")
+    assert rate == 48000
+    return x
+
+
+def hiss(seconds: float, rate: int, seed: int = 0) -> np.ndarray:
+    return np.random.default_rng(seed).normal(0, 20, int(seconds * rate)).astype(np.int16)
+
+
+def stream(x: np.ndarray, rate: int, clock: VirtualClock, buffer_s: float = BUFFER_S) -> Iterator[np.ndarray]:
+    """Buffers as a device delivers them; the virtual clock moves by each buffer's duration."""
+    n = int(buffer_s * rate)
+    for i in range(0, len(x), n):
+        clock.advance(n / rate)
+        yield x[i : i + n]
+
+
+def test_utterance_ends_after_trailing_silence() -> None:
+    rate = 48000
+    speech = clip16("Front_Left")
+    x = np.concatenate([hiss(1.0, rate), speech, hiss(3.0, rate, 1), clip16("Rear_Left")])
+    clock = VirtualClock()
+    cfg = PerceptionConfig(live_end_silence_s=0.8)
+    cap = capture_utterance(stream(x, rate, clock), clock, cfg, source_rate=rate)
+    assert cap.ended_by == "silence"
+    on, off = energy_span(speech.astype(np.float32), rate)
+    speech_end = 1.0 + off
+    assert cap.speech_onset == pytest.approx(1.0 + on, abs=0.15)
+    assert cap.speech_offset == pytest.approx(speech_end, abs=0.25)
+    # detected 0.8 s after the speech ended (plus at most one buffer), long before the second clip
+    assert clock.now() == pytest.approx(cap.speech_offset + 0.8, abs=BUFFER_S + 0.07)
+    assert clock.now() < 1.0 + len(speech) / rate + 3.0
+    assert cap.stream_start == pytest.approx(cap.speech_onset - cfg.live_pre_roll_s, abs=0.01)
+    assert cap.audio.sample_rate == 16000
+
+
+def test_no_speech_times_out_on_the_clock() -> None:
+    clock = VirtualClock()
+    cfg = PerceptionConfig(live_start_timeout_s=2.0)
+    with pytest.raises(NoSpeechError, match="within 2 s"):
+        capture_utterance(stream(hiss(30.0, 16000), 16000, clock), clock, cfg)
+    assert clock.now() == pytest.approx(2.0, abs=BUFFER_S + 0.01)
+
+
+def test_stream_ending_before_speech_and_during_speech() -> None:
+    clock = VirtualClock()
+    with pytest.raises(NoSpeechError, match="ended before anyone spoke"):
+        capture_utterance(stream(hiss(1.0, 16000), 16000, clock), clock)
+    x = np.concatenate([hiss(0.5, 48000), clip16("Side_Left")])
+    cap = capture_utterance(stream(x, 48000, clock), clock, source_rate=48000)
+    assert cap.ended_by == "end_of_stream"
+
+
+def test_long_speech_is_cut_at_the_maximum(tmp_path: Path) -> None:
+    f = espeak(
+        "one two three four five six seven eight nine ten eleven twelve", tmp_path / "n.wav", speed=140
+    )
+    x, rate = sf.read(str(f), dtype="int16")
+    clock = VirtualClock()
+    cap = capture_utterance(stream(x, rate, clock), clock, PerceptionConfig(live_max_utterance_s=2.0), rate)
+    assert cap.ended_by == "max_length"
+    assert cap.speech_offset - cap.speech_onset == pytest.approx(2.0, abs=0.1)
+
+
+@pytest.mark.slow
+def test_listen_gives_the_same_turn_as_the_file() -> None:
+    from resinhr.perception import perceive_file
+
+    rate = 48000
+    x = np.concatenate([hiss(0.8, rate), clip16("Front_Center"), hiss(1.5, rate, 2)])
+    clock = VirtualClock()
+    turn = listen(stream(x, rate, clock), clock, source_rate=rate)
+    direct = perceive_file(alsa_clip("Front_Center"))
+    assert (
+        word_errors("front center", turn.transcript)
+        == word_errors("front center", direct.transcript)
+        == (0, 2)
+    )
+    assert turn.duration == pytest.approx(direct.duration, abs=0.15)
+    assert turn.arousal == pytest.approx(direct.arousal, abs=2.0)
+    assert turn.evidence["live"]["ended_by"] == "silence"
+
+
+# --- NAO: a stand-in ALAudioDevice over the real qi protocol ---------------------------------------
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class StandInAudioDevice:
+    """Plays a recording to a subscriber as NAO does: processRemote(1, n, [sec, usec], int16 bytes)."""
+
+    def __init__(
+        self, robot_session: object, samples: np.ndarray, rate: int = 16000, stop_after: bool = False
+    ):
+        self._session = robot_session
+        self._samples = samples
+        self._rate = rate
+        self._stop_after = stop_after
+        self.preferences: list[tuple[str, int, int, int]] = []
+        self.subscribed: list[str] = []
+        self.unsubscribed: list[str] = []
+        self.sent = 0
+        self._stop = threading.Event()
+        self.thread: threading.Thread | None = None
+
+    def setClientPreferences(self, name: str, rate: int, channels: int, deinterleave: int) -> None:  # noqa: N802
+        self.preferences.append((name, int(rate), int(channels), int(deinterleave)))
+
+    def subscribe(self, name: str) -> None:
+        self.subscribed.append(name)
+        client = self._session.service(name)  # type: ignore[attr-defined]
+        self.thread = threading.Thread(target=self._play, args=(client,), daemon=True)
+        self.thread.start()
+
+    def unsubscribe(self, name: str) -> None:
+        self.unsubscribed.append(name)
+        self._stop.set()
+
+    def _play(self, client: object) -> None:
+        n = int(BUFFER_S * self._rate)
+        for i in range(0, len(self._samples), n):
+            if self._stop.is_set():
+                return
+            chunk = self._samples[i : i + n].astype("<i2")
+            t = i / self._rate
+            client.processRemote(1, len(chunk), [int(t), int((t % 1) * 1e6)], chunk.tobytes())  # type: ignore[attr-defined]
+            self.sent += 1
+            time.sleep(0.005)  # faster than real time, but not a flood
+        if not self._stop_after:
+            while not self._stop.wait(0.05):
+                client.processRemote(1, n, [0, 0], np.zeros(n, dtype="<i2").tobytes())  # type: ignore[attr-defined]
+
+
+@pytest.fixture
+def robot():  # type: ignore[no-untyped-def]
+    qi = pytest.importorskip("qi")
+    url = f"tcp://127.0.0.1:{free_port()}"
+    session = qi.Session()
+    session.listenStandalone(url)
+    yield session, url
+    session.close()
+
+
+def _speech_16k() -> np.ndarray:
+    import soxr
+
+    x = clip16("Front_Left").astype(np.float32) / 32768
+    y = soxr.resample(x, 48000, 16000)
+    pad = np.zeros(int(0.6 * 16000), dtype=np.float32)
+    return (np.concatenate([pad, y, pad, pad]) * 32767).astype(np.int16)
+
+
+def test_nao_microphone_streams_real_buffers_over_qi(robot) -> None:  # type: ignore[no-untyped-def]
+    from resinhr.perception.nao_mic import NaoMicrophone
+
+    session, url = robot
+    samples = _speech_16k()
+    device = StandInAudioDevice(session, samples)
+    session.registerService("ALAudioDevice", device)
+    cfg = PerceptionConfig(live_end_silence_s=0.5)
+    clock = VirtualClock()
+    with NaoMicrophone(url, cfg) as mic:
+        cap = capture_utterance(mic.buffers(), clock, cfg)
+        received = mic.received
+    assert device.preferences == [(cfg.nao_client_name, 16000, 3, 0)]  # front microphone, 16 kHz
+    assert device.subscribed == device.unsubscribed == [cfg.nao_client_name]
+    assert cap.ended_by == "silence" and received >= 8
+    # the bytes crossed the protocol intact: the captured audio is the recording's
+    a = round(cap.stream_start * 16000)
+    expected = samples[a : a + len(cap.audio.samples)].astype(np.float32) / 32768
+    assert np.corrcoef(expected, cap.audio.samples)[0, 1] > 0.999
+    assert cap.speech_onset == pytest.approx(0.6, abs=0.15)
+
+
+@pytest.mark.slow
+def test_listen_on_nao_gives_a_user_turn(robot) -> None:  # type: ignore[no-untyped-def]
+    from resinhr.perception.nao_mic import NaoMicrophone
+
+    session, url = robot
+    session.registerService("ALAudioDevice", StandInAudioDevice(session, _speech_16k()))
+    cfg = PerceptionConfig(live_end_silence_s=0.5)
+    with NaoMicrophone(url, cfg) as mic:
+        turn = listen(mic.buffers(), VirtualClock(), cfg)
+    assert turn.transcript.lower().startswith("front left")
+    assert 1.0 < turn.duration < 1.8
+
+
+def test_nao_that_stops_sending_is_an_error(robot) -> None:  # type: ignore[no-untyped-def]
+    from resinhr.perception.nao_mic import NaoMicrophone
+
+    session, url = robot
+    session.registerService("ALAudioDevice", StandInAudioDevice(session, hiss(0.5, 16000), stop_after=True))
+    cfg = PerceptionConfig(live_buffer_timeout_s=0.4)
+    t = time.monotonic()
+    with NaoMicrophone(url, cfg) as mic, pytest.raises(AudioDeviceError, match=r"no audio for 0\.4 s"):
+        capture_utterance(mic.buffers(), VirtualClock(), cfg)
+    assert time.monotonic() - t < 5
+
+
+def test_unreachable_robot_is_a_clear_error() -> None:
+    pytest.importorskip("qi")
+    from resinhr.perception.nao_mic import NaoMicrophone
+
+    with pytest.raises(AudioDeviceError, match="cannot reach NAOqi"):
+        NaoMicrophone(f"tcp://127.0.0.1:{free_port()}").__enter__()
