@@ -42,26 +42,36 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()}"
 
 
-def real_speech(out: Path) -> tuple[Path, str]:
+def pyannote_sample() -> tuple[Path, Path] | None:
+    """(sample.wav, sample.stm) of the pyannote.audio wheel, in the tests' cache; None if unreachable."""
     cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "resinhr-tests" / "pyannote"
-    wav = cache / "sample.wav"
-    if not wav.is_file():
-        dl = Path(tempfile.mkdtemp())
-        try:
-            subprocess.run(
-                [sys.executable, "-m", "pip", "download", "--no-deps", "-q", "-d", str(dl), "pyannote.audio"],
-                check=True,
-                capture_output=True,
-                timeout=180,
-            )
-            with zipfile.ZipFile(next(dl.glob("pyannote*.whl"))) as z:
-                cache.mkdir(parents=True, exist_ok=True)
-                wav.write_bytes(z.read("pyannote/audio/sample/sample.wav"))
-        except (subprocess.SubprocessError, StopIteration, OSError):
-            return synthesized(out)
-        finally:
-            shutil.rmtree(dl, ignore_errors=True)
-    x, rate = sf.read(str(wav), dtype="float32")
+    wav, stm = cache / "sample.wav", cache / "sample.stm"
+    if wav.is_file() and stm.is_file():
+        return wav, stm
+    dl = Path(tempfile.mkdtemp())
+    try:
+        subprocess.run(
+            [sys.executable, "-m", "pip", "download", "--no-deps", "-q", "-d", str(dl), "pyannote.audio"],
+            check=True,
+            capture_output=True,
+            timeout=180,
+        )
+        with zipfile.ZipFile(next(dl.glob("pyannote*.whl"))) as z:
+            cache.mkdir(parents=True, exist_ok=True)
+            wav.write_bytes(z.read("pyannote/audio/sample/sample.wav"))
+            stm.write_bytes(z.read("pyannote/audio/sample/sample.stm"))
+    except (subprocess.SubprocessError, StopIteration, OSError):
+        return None
+    finally:
+        shutil.rmtree(dl, ignore_errors=True)
+    return wav, stm
+
+
+def real_speech(out: Path) -> tuple[Path, str]:
+    sample = pyannote_sample()
+    if sample is None:
+        return synthesized(out)
+    x, rate = sf.read(str(sample[0]), dtype="float32")
     # 14.44-19.44 s: Sheila, "And I'm Sheila in Texas, originally from Chicago", then Diane
     sf.write(str(out), x[int(14.44 * rate) : int(19.44 * rate)], rate)
     return out, "5.0 s real telephone speech (pyannote.audio sample, 14.44-19.44 s)"
