@@ -227,7 +227,10 @@ def test_turn_validates_ranges_and_serialises() -> None:
         "end": 0.4,
         "probability": 1.0,
     }
-    json.dumps(d)
+    json.dumps(d, allow_nan=False)
+    unmeasured = Prosody(150.0, math.nan, math.nan, math.nan, 15.0, math.nan, 0.1, "pooled", "n", {})
+    assert make_turn(prosody=unmeasured).to_dict()["prosody"]["f0_range_st"] is None
+    json.dumps(make_turn(prosody=unmeasured).to_dict(), allow_nan=False)
     with pytest.raises(ValueError):
         make_turn(valence=11.0)
     with pytest.raises(ValueError):

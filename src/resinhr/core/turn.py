@@ -111,7 +111,17 @@ class UserTurn:
             raise ValueError(f"duration {self.duration} is negative")
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-ready data (the enum as its name)."""
-        d = asdict(self)
+        """Plain JSON-ready data: the enum as its name, an unmeasured value (NaN) as None."""
+        d = _json_safe(asdict(self))
         d["emotion"] = self.emotion.value
         return d
+
+
+def _json_safe(node: Any) -> Any:
+    if isinstance(node, float) and math.isnan(node):
+        return None
+    if isinstance(node, dict):
+        return {k: _json_safe(v) for k, v in node.items()}
+    if isinstance(node, list | tuple):
+        return [_json_safe(v) for v in node]
+    return node

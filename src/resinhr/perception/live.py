@@ -180,7 +180,11 @@ def listen(
     source_rate: int = RATE,
     perceiver: Any = None,
 ) -> UserTurn:
-    """Capture one utterance from ``source`` and read it into a UserTurn (times from utterance start)."""
+    """Capture one utterance from ``source`` and read it into a UserTurn.
+
+    Word and speech times count from the start of the captured audio (the pre-roll included);
+    ``evidence["live"]`` places that audio in the stream and says why the utterance ended.
+    """
     from dataclasses import replace
 
     from resinhr.perception import get_perceiver
