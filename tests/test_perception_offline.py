@@ -13,6 +13,7 @@ import soundfile as sf
 
 from perception_support import ALSA_CLIPS, alsa_clip, energy_span, espeak, pyannote_sample, stm_transcript
 from resinhr.cli.main import main
+from resinhr.core.config import PerceptionConfig
 from resinhr.core.errors import NoSpeechError
 from resinhr.core.turn import Emotion
 from resinhr.perception import get_perceiver, perceive_file
@@ -54,6 +55,9 @@ def test_wer_and_speech_span_on_real_telephone_speech() -> None:
 def test_noise_is_not_speech() -> None:
     with pytest.raises(NoSpeechError, match="no speech"):
         perceive_file(alsa_clip("Noise"))
+    # with a VAD told to accept almost anything, the recogniser is the second guard
+    with pytest.raises(NoSpeechError, match="no words recognised"):
+        perceive_file(alsa_clip("Noise"), PerceptionConfig(vad_threshold=0.05))
 
 
 def test_duration_excludes_leading_and_trailing_silence(tmp_path: Path) -> None:
