@@ -76,7 +76,8 @@ def _sherpa(model_dir: str, threads: int) -> Any:
     d = Path(model_dir)
     model = d / "model.int8.onnx" if (d / "model.int8.onnx").is_file() else sorted(d.glob("model*.onnx"))[0]
     return sherpa_onnx.OfflineRecognizer.from_sense_voice(
-        model=str(model), tokens=str(d / "tokens.txt"), num_threads=threads, use_itn=False, language="auto"
+        # language "" lets SenseVoice detect it; ITN off keeps the text as spoken
+        model=str(model), tokens=str(d / "tokens.txt"), num_threads=threads, use_itn=False, language=""
     )
 
 
@@ -136,7 +137,11 @@ class SenseVoicePerceiver:
             words = words_from_tokens(list(r.tokens), list(r.timestamps), len(samples) / RATE)
             return raw, words
         model = _funasr(str(self.model_dir))
-        res = model.generate(input=samples, cache={}, language="auto", use_itn=False, output_timestamp=True)
+        kwargs = {"input": samples, "cache": {}, "language": "auto", "use_itn": False}
+        try:
+            res = model.generate(**kwargs, output_timestamp=True)
+        except TypeError:  # FunASR releases before output_timestamp
+            res = model.generate(**kwargs)
         first = res[0] if res else {}
         raw = str(first.get("text", ""))
         words: tuple[Word, ...] = ()
