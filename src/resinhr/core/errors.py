@@ -46,3 +46,19 @@ class MotionFormatError(ResinError):
 
 class SpeechError(ResinError):
     """Speech cannot be produced: empty or unusable text, a TTS engine or a robot that fails."""
+
+
+class AudioInputError(ResinError):
+    """Audio given to perception is missing, empty, silent, not audio, truncated or too long."""
+
+
+class NoSpeechError(AudioInputError):
+    """The audio holds sound but no recognisable speech (no words found)."""
+
+
+class ModelUnavailableError(ResinError):
+    """A model or an optional package a backend needs is not installed or not found."""
+
+
+class AudioDeviceError(ResinError):
+    """A microphone or a robot's audio service cannot be opened or stopped delivering audio."""
