@@ -76,8 +76,7 @@ def main() -> None:
         diffs.append(hi.arousal - lo.arousal)
         print(f"  {text[:40]:40s} high {hi.arousal:+5.1f}  low {lo.arousal:+5.1f}")
     print(
-        f"  high > low in {sum(d > 0 for d in diffs)}/{len(diffs)}; "
-        f"median difference {statistics.median(diffs):+.1f}"
+        f"  high > low in {sum(d > 0 for d in diffs)}/{len(diffs)}; median difference {statistics.median(diffs):+.1f}"
     )
 
     print("valence, same voice (espeak defaults), different words")

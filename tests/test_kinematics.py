@@ -93,24 +93,3 @@ def test_leaning_back_leaves_the_support_polygon():
 def test_com_moves_forward_with_the_arms(standinit):
     forward = dict(standinit, LShoulderPitch=0.0, RShoulderPitch=0.0)
     assert center_of_mass(forward)[0] > center_of_mass(standinit)[0] + 0.005
-
-
-def test_com_box_bounds_the_com_over_a_motion(body, standinit):
-    from resinhr.robot.balance import com_box
-    from resinhr.robot.kinematics import CHAINS, chain_frames
-
-    rng = np.random.default_rng(5)
-    n = 40
-    angles = {j: np.full(n, standinit[j]) for j in body.names}
-    for j in ("LShoulderPitch", "LShoulderRoll", "LElbowRoll", "RShoulderPitch", "HeadYaw", "HeadPitch"):
-        angles[j] = rng.uniform(body.joints[j].min, body.joints[j].max, n)
-    frames = {}
-    for c in CHAINS:
-        joints = {s.joint: angles[s.joint] for s in c.steps}
-        if c.name.endswith("Leg"):
-            frames[c.name] = chain_frames(c, {k: v[:1] for k, v in joints.items()}, 1)
-        else:
-            frames[c.name] = chain_frames(c, joints, n)
-    lo, hi = com_box(frames)
-    com = center_of_mass(angles)
-    assert np.all(com >= lo - 1e-12) and np.all(com <= hi + 1e-12)

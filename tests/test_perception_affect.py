@@ -44,9 +44,7 @@ def test_negation_flips_valence_and_hides_the_emotion_word() -> None:
 
 
 def test_lexicon_names_the_emotion() -> None:
-    assert (
-        max(analyze_text("I am so sad and lonely.").lexicon_shares.items(), key=lambda kv: kv[1])[0] == "SAD"
-    )
+    assert max(analyze_text("I am so sad and lonely.").lexicon_shares.items(), key=lambda kv: kv[1])[0] == "SAD"
     assert analyze_text("I'm scared, I am terrified.").lexicon_shares.get("FEARFUL", 0) > 0.5
     happy = analyze_text("What a joy, I am glad.")
     assert happy.lexicon_shares["HAPPY"] > 0.5 and happy.arousal is not None and happy.arousal > 2
@@ -99,9 +97,7 @@ def test_unvoiced_noise_gives_no_pitch_evidence() -> None:
 
 
 def test_norms_file_is_configurable_and_checked(tmp_path: Path) -> None:
-    packaged = json.loads(
-        (Path(__file__).parents[1] / "src/resinhr/perception/data/prosody_norms.json").read_text()
-    )
+    packaged = json.loads((Path(__file__).parents[1] / "src/resinhr/perception/data/prosody_norms.json").read_text())
     packaged["name"] = "mine"
     packaged["f0_median"]["pooled"]["mean_hz"] = 100.0
     f = tmp_path / "norms.json"

@@ -97,9 +97,7 @@ def test_empty_file(tmp_path: Path) -> None:
 def test_not_audio(tmp_path: Path) -> None:
     (tmp_path / "t.wav").write_text("this is a text file, not a recording\n" * 20)
     assert "not an audio file" in _err(tmp_path / "t.wav")
-    (tmp_path / "r.bin").write_bytes(
-        np.random.default_rng(1).integers(0, 256, 5000, dtype=np.uint8).tobytes()
-    )
+    (tmp_path / "r.bin").write_bytes(np.random.default_rng(1).integers(0, 256, 5000, dtype=np.uint8).tobytes())
     msg = _err(tmp_path / "r.bin")
     assert "not an audio file" in msg or "not audio" in msg
 
@@ -137,9 +135,7 @@ def test_duration_cap_is_configurable(tmp_path: Path) -> None:
     sf.write(str(tmp_path / "long.wav"), tone(3.0, 16000), 16000)
     msg = _err(tmp_path / "long.wav", PerceptionConfig(max_duration_s=2.0))
     assert "over the 2 s cap" in msg and "max_duration_s" in msg
-    assert load_audio(tmp_path / "long.wav", PerceptionConfig(max_duration_s=4.0)).duration == pytest.approx(
-        3.0
-    )
+    assert load_audio(tmp_path / "long.wav", PerceptionConfig(max_duration_s=4.0)).duration == pytest.approx(3.0)
 
 
 def test_too_short(tmp_path: Path) -> None:

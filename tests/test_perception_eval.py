@@ -114,9 +114,7 @@ def test_metrics_on_a_hand_computed_example(tmp_path: Path) -> None:
 
 
 def test_csv_corpus(tmp_path: Path) -> None:
-    (tmp_path / "labels.csv").write_text(
-        "path,label,transcript\nclips/a.wav,happy,hello there\n/abs/b.wav,SAD\n"
-    )
+    (tmp_path / "labels.csv").write_text("path,label,transcript\nclips/a.wav,happy,hello there\n/abs/b.wav,SAD\n")
     items = collect(tmp_path / "labels.csv")
     assert items[0] == Item(tmp_path / "clips/a.wav", Emotion.HAPPY, "hello there")
     assert items[1] == Item(Path("/abs/b.wav"), Emotion.SAD, None)

@@ -78,9 +78,7 @@ def test_stream_ending_before_speech_and_during_speech() -> None:
 
 
 def test_long_speech_is_cut_at_the_maximum(tmp_path: Path) -> None:
-    f = espeak(
-        "one two three four five six seven eight nine ten eleven twelve", tmp_path / "n.wav", speed=140
-    )
+    f = espeak("one two three four five six seven eight nine ten eleven twelve", tmp_path / "n.wav", speed=140)
     x, rate = sf.read(str(f), dtype="int16")
     clock = VirtualClock()
     cap = capture_utterance(stream(x, rate, clock), clock, PerceptionConfig(live_max_utterance_s=2.0), rate)
@@ -97,11 +95,7 @@ def test_listen_gives_the_same_turn_as_the_file() -> None:
     clock = VirtualClock()
     turn = listen(stream(x, rate, clock), clock, source_rate=rate)
     direct = perceive_file(alsa_clip("Front_Center"))
-    assert (
-        word_errors("front center", turn.transcript)
-        == word_errors("front center", direct.transcript)
-        == (0, 2)
-    )
+    assert word_errors("front center", turn.transcript) == word_errors("front center", direct.transcript) == (0, 2)
     assert turn.duration == pytest.approx(direct.duration, abs=0.15)
     assert turn.arousal == pytest.approx(direct.arousal, abs=2.0)
     assert turn.evidence["live"]["ended_by"] == "silence"
@@ -119,9 +113,7 @@ def free_port() -> int:
 class StandInAudioDevice:
     """Plays a recording to a subscriber as NAO does: processRemote(1, n, [sec, usec], int16 bytes)."""
 
-    def __init__(
-        self, robot_session: object, samples: np.ndarray, rate: int = 16000, stop_after: bool = False
-    ):
+    def __init__(self, robot_session: object, samples: np.ndarray, rate: int = 16000, stop_after: bool = False):
         self._session = robot_session
         self._samples = samples
         self._rate = rate

@@ -104,9 +104,7 @@ def test_perceive_cli_text_and_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["perceive", clip, "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["transcript"].lower().startswith("front center")
-    assert (
-        d["emotion"] in {e.value for e in Emotion} and -10 <= d["valence"] <= 10 and -10 <= d["arousal"] <= 10
-    )
+    assert d["emotion"] in {e.value for e in Emotion} and -10 <= d["valence"] <= 10 and -10 <= d["arousal"] <= 10
     assert d["words"][0]["start"] <= d["words"][0]["end"] and d["duration"] > 0.8
     assert set(d["prosody"]["z"]) >= {"f0_level", "f0_range", "speech_rate"}
 

@@ -60,9 +60,7 @@ def test_events_without_speech() -> None:
     ns = parse_rich_transcription(REAL_TAGS["nospeech"])
     assert ns.language == "nospeech" and ns.segments[0].event == "Event_UNK" and not ns.has_speech
     laugh = parse_rich_transcription(REAL_TAGS["yue_laugh"])
-    assert (
-        laugh.segments[0].event == "Laughter" and laugh.language == "yue" and laugh.emotion is Emotion.HAPPY
-    )
+    assert laugh.segments[0].event == "Laughter" and laugh.language == "yue" and laugh.emotion is Emotion.HAPPY
 
 
 def test_merged_segments_take_the_emotion_of_most_text() -> None:

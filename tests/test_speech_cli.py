@@ -56,9 +56,7 @@ def test_speak_writes_wav_and_timings(tmp_path: Path, capsys: pytest.CaptureFixt
 )
 def test_bad_input_is_one_line(args: list[str], message: str, tmp_path: Path) -> None:
     argv = [a.replace("{tmp}", str(tmp_path / "o")) for a in args]
-    proc = subprocess.run(
-        [sys.executable, "-m", "resinhr.cli.main", *argv], capture_output=True, text=True, timeout=60
-    )
+    proc = subprocess.run([sys.executable, "-m", "resinhr.cli.main", *argv], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     errors = [ln for ln in proc.stderr.splitlines() if ln.startswith("resinhr:")]
     assert len(errors) == 1 and message in errors[0], proc.stderr
@@ -83,8 +81,6 @@ def test_calibrate_stores_a_fit(tmp_path: Path, capsys: pytest.CaptureFixture[st
 
 
 def test_speech_config_section() -> None:
-    cfg = load_config(
-        environ={"RESINHR_SPEECH__TTS": "naoqi", "RESINHR_SPEECH__NAOQI_URL": "tcp://nao.local:9559"}
-    )
+    cfg = load_config(environ={"RESINHR_SPEECH__TTS": "naoqi", "RESINHR_SPEECH__NAOQI_URL": "tcp://nao.local:9559"})
     assert cfg.speech.tts == "naoqi" and cfg.speech.naoqi_url == "tcp://nao.local:9559"
     assert load_config(environ={}).speech.tts == "espeak"

@@ -89,9 +89,7 @@ def test_contractions_multiword_events_numbers_and_non_ascii(tts: EspeakTTS) -> 
 
 
 def test_marks_land_on_their_words(tts: EspeakTTS) -> None:
-    plain, marks = parse_marks(
-        'Look <mark name="up"/>up there, <mark name="wave"/>and wave!<mark name="end"/>'
-    )
+    plain, marks = parse_marks('Look <mark name="up"/>up there, <mark name="wave"/>and wave!<mark name="end"/>')
     clip = tts.synthesize(plain, prosody_for("happy"), marks)
     got = {m.name: m for m in clip.marks}
     words = {w.text: w for w in clip.words}

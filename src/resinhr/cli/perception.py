@@ -60,9 +60,7 @@ def _emit(turn: UserTurn, as_json: bool) -> None:
 def eval_ser_command(
     corpus: Annotated[Path, typer.Argument(help="RAVDESS-style folder, or a CSV of path,label[,transcript]")],
     as_json: JsonOpt = False,
-    limit: Annotated[
-        int | None, typer.Option("--limit", min=1, help="evaluate only the first N files")
-    ] = None,
+    limit: Annotated[int | None, typer.Option("--limit", min=1, help="evaluate only the first N files")] = None,
     backend: BackendOpt = None,
     config: ConfigOpt = None,
 ) -> None:
@@ -92,9 +90,7 @@ def register(app: typer.Typer) -> None:
     @app.command("listen")
     def listen_command(
         as_json: JsonOpt = False,
-        device: Annotated[
-            str | None, typer.Option("--device", help="sounddevice input (index or name)")
-        ] = None,
+        device: Annotated[str | None, typer.Option("--device", help="sounddevice input (index or name)")] = None,
         nao: Annotated[
             str | None,
             typer.Option("--nao", help="read NAO's microphone instead, e.g. tcp://192.168.1.20:9559"),

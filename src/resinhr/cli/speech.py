@@ -15,9 +15,7 @@ from resinhr.core.errors import InputFileError, SpeechError
 from resinhr.core.speech import Emotion, VoiceSettings
 
 
-def _voice(
-    emotion: str, valence: float | None, arousal: float | None, voice: str
-) -> tuple[Emotion, VoiceSettings]:
+def _voice(emotion: str, valence: float | None, arousal: float | None, voice: str) -> tuple[Emotion, VoiceSettings]:
     from resinhr.speech.prosody import prosody_for
 
     try:
@@ -57,9 +55,7 @@ def register(app: typer.Typer) -> None:
         valence: ValenceOpt = None,
         arousal: ArousalOpt = None,
         backend: BackendOpt = None,
-        play: Annotated[
-            bool, typer.Option("--play", help="also play it on the speakers (espeak-ng)")
-        ] = False,
+        play: Annotated[bool, typer.Option("--play", help="also play it on the speakers (espeak-ng)")] = False,
         config: ConfigOpt = None,
     ) -> None:
         """Say TEXT with the emotion's voice; write the audio and its word / mark times."""
@@ -78,9 +74,7 @@ def register(app: typer.Typer) -> None:
         try:
             out.mkdir(parents=True, exist_ok=True)
         except OSError as e:
-            raise InputFileError(
-                f"cannot create the output folder {out}: {e}", "choose another --out"
-            ) from None
+            raise InputFileError(f"cannot create the output folder {out}: {e}", "choose another --out") from None
         tts = make_tts(cfg)
         model = duration_model(cfg, tts)
         predicted = model.predict(plain, voice) if plain.strip() else None
@@ -108,9 +102,7 @@ def register(app: typer.Typer) -> None:
             from resinhr.speech.naoqi import render_naoqi_text
 
             record["naoqi_text"] = render_naoqi_text(plain, voice, marks)[0]
-        (out / "speech.json").write_text(
-            json.dumps(record, indent=2, ensure_ascii=False) + "\n", encoding="utf-8"
-        )
+        (out / "speech.json").write_text(json.dumps(record, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
         wav = " speech.wav," if clip.has_audio else ""
         typer.echo(
             f"{out}:{wav} speech.json — {len(clip.words)} words, {clip.duration:.2f} s "
@@ -120,9 +112,7 @@ def register(app: typer.Typer) -> None:
 
     @speech_app.command("calibrate")
     def calibrate_command(
-        out: Annotated[
-            Path | None, typer.Option("--out", help="fits file (default: the user data dir)")
-        ] = None,
+        out: Annotated[Path | None, typer.Option("--out", help="fits file (default: the user data dir)")] = None,
         backend: BackendOpt = None,
         config: ConfigOpt = None,
     ) -> None:
@@ -136,9 +126,7 @@ def register(app: typer.Typer) -> None:
         tts = make_tts(cfg)
         items = load_corpus()
         if not tts.can_synthesize:
-            typer.echo(
-                f"speaking {len(items) * 2} utterances on the robot; this takes about half an hour", err=True
-            )
+            typer.echo(f"speaking {len(items) * 2} utterances on the robot; this takes about half an hour", err=True)
         samples = collect_samples(tts, items, voice=cfg.voice)
         fit = fit_from_samples(samples, tts.engine_id, cfg.voice)
         path = save_fit(fit, out)

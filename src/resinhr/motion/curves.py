@@ -344,7 +344,7 @@ class CurveSet:
         joint = self.segment_joint
         first = np.zeros(S, dtype=bool)
         first[self.seg_start[:-1]] = True
-        prev_end = np.where(first, 0.0, np.roll(end_v, 1))
+        prev_end = np.where(first, 0.0, np.concatenate((end_v[-1:], end_v[:-1])))
         last = self.seg_start[1:] - 1
         steps = np.concatenate([np.abs(start_v - prev_end), np.abs(end_v[last])])
         times = np.concatenate([self.t0, self.t1[last]])

@@ -22,8 +22,9 @@ def _neighbours(times: np.ndarray, angles: np.ndarray, starts: np.ndarray) -> tu
     last[starts[1:] - 1] = True
     dt = np.diff(times, append=times[-1:])  # dt[i] = t[i+1] - t[i], junk on a curve's last point
     da = np.diff(angles, append=angles[-1:])
-    dt_prev = np.roll(dt, 1)
-    da_prev = np.roll(da, 1)
+    # the previous interval of each point (junk on a curve's first point, which is masked)
+    dt_prev = np.concatenate((dt[-1:], dt[:-1]))
+    da_prev = np.concatenate((da[-1:], da[:-1]))
     return first, last, dt, da, dt_prev, da_prev
 
 

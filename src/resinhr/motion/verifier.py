@@ -26,10 +26,11 @@ from resinhr.core.errors import MotionFormatError, ResinError
 from resinhr.core.violations import Violation, ViolationKind
 from resinhr.motion.keys import KeyLimits
 from resinhr.motion.timeline import Timeline
-from resinhr.robot.balance import SupportPolygon, support_box_margin, support_polygon, support_state
+from resinhr.robot import fastcheck
+from resinhr.robot.balance import SupportPolygon, support_polygon, support_state
 from resinhr.robot.body import NaoBody, default_body
 from resinhr.robot.collision import COLLISION_PAIRS, clearance_matrix
-from resinhr.robot.kinematics import CHAIN_BY_NAME, CHAINS, ChainFrames, chain_frames, stacked_chain_frames
+from resinhr.robot.kinematics import CHAIN_BY_NAME, CHAINS, ChainFrames, chain_frames
 
 V = ViolationKind
 
@@ -129,6 +130,7 @@ class _Verifier:
         self.out: list[Violation] = []
         self.start = self._start_pose()
         self._moving: set[str] | None = None
+        self._curves: Any = None
 
     def _start_pose(self) -> dict[str, float]:
         prev = self.ctx.previous_pose
@@ -163,11 +165,11 @@ class _Verifier:
 
     def _checks(self) -> None:
         tl = self.tl
+        self._curves = curves = tl.curves(self.start)
         self._pose_jump()
         self._duration()
         self._forbidden()
         self._handles()
-        curves = tl.curves(self.start)
         self._ranges(curves)
         self._derivatives(curves)
         if tl.duration > self.cfg.max_duration_s:
@@ -217,8 +219,9 @@ class _Verifier:
 
     def _forbidden(self) -> None:
         tol = self.cfg.forbidden_tolerance
+        moving = self._moving_joints()  # a forbidden joint that holds its stance is no problem
         for t in self.tl.tracks:
-            if t.joint not in self.ctx.forbidden:
+            if t.joint not in self.ctx.forbidden or t.joint not in moving:
                 continue
             dev = np.abs(t.angles - self.start[t.joint])
             if dev.max() > tol:
@@ -358,7 +361,7 @@ class _Verifier:
     def _moving_joints(self) -> set[str]:
         """Joints whose curve leaves the start pose (a track that only repeats it changes nothing)."""
         if self._moving is None:
-            cs = self.tl.curves(self.start)
+            cs = self._curves
             self._moving = {name for name, const in zip(cs.joints, cs.constant, strict=True) if not const}
         return self._moving
 
@@ -419,32 +422,40 @@ class _Verifier:
     def _kinematics(self, cs: Any) -> None:
         ts = self._grid(self.cfg.kinematic_rate_hz)
         ts = np.concatenate([[0.0], ts[ts > 0]])  # row 0 is the start pose
-        n = len(ts)
         moving = self._moving_joints()
+        far = max(2 * self.cfg.collision_margin_m, 0.01)  # pairs farther apart need no exact distance
+        legs = ("LLeg", "RLeg")
+        if any(s.joint in moving for c in legs for s in CHAIN_BY_NAME[c].steps):
+            clear, margins = self._kinematics_moving_legs(cs, ts, moving, far)
+        else:
+            # the usual case: legs in their stance, head and arms through the compiled loop
+            stance = tuple(self.start[s.joint] for c in legs for s in CHAIN_BY_NAME[c].steps)
+            names = fastcheck.geometry().joints
+            cols = self._positions(cs, ts, list(names))
+            angles = np.stack([cols[j] for j in names], axis=1)
+            clear, margins = fastcheck.check_frames(angles, _stance(stance), far)
+        if self.ctx.check_collision:
+            self._collisions(clear, ts)
+        if self.ctx.check_balance:
+            self._balance(margins, ts)
+
+    def _kinematics_moving_legs(
+        self, cs: Any, ts: np.ndarray, moving: set[str], far: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Clearances and balance margins with the numpy body model, the support polygon per frame."""
+        n = len(ts)
         chains_moving = [c for c in CHAINS if any(s.joint in moving for s in c.steps)]
-        needed = [s.joint for c in chains_moving for s in c.steps]
-        cols = self._positions(cs, ts, needed) if needed else {}
-        frames: dict[str, ChainFrames] = {}
-        arms = [c for c in chains_moving if c.name in ("LArm", "RArm")]
-        if len(arms) == 2:
-            stacked = stacked_chain_frames(arms, [cols, cols], n)
-            frames.update({c.name: f for c, f in zip(arms, stacked, strict=True)})
-        for c in chains_moving:
-            if c.name not in frames:
-                frames[c.name] = chain_frames(c, cols, n)
+        cols = self._positions(cs, ts, [s.joint for c in chains_moving for s in c.steps])
+        frames: dict[str, ChainFrames] = {c.name: chain_frames(c, cols, n) for c in chains_moving}
         for c in CHAINS:
             if c.name not in frames:
                 frames[c.name] = _still_chain(c.name, tuple(self.start[s.joint] for s in c.steps))
-        moving_legs = any(c.name.endswith("Leg") for c in chains_moving)
-        if self.ctx.check_collision:
-            self._collisions(frames, n, ts)
-        if self.ctx.check_balance:
-            self._balance(frames, n, ts, moving_legs)
+        clear = clearance_matrix(frames, n, COLLISION_PAIRS, far=far)
+        margins = np.array([support_state(_frame_slice(frames, i), 1).margin[0] for i in range(n)])
+        return clear, margins
 
-    def _collisions(self, frames: dict[str, ChainFrames], n: int, ts: np.ndarray) -> None:
+    def _collisions(self, c: np.ndarray, ts: np.ndarray) -> None:
         margin = self.cfg.collision_margin_m
-        # pairs farther apart than twice the margin need no exact distance (see clearance_matrix)
-        c = clearance_matrix(frames, n, COLLISION_PAIRS, far=max(2 * margin, 0.01))
         limit = np.minimum(margin, c[:, 0])  # a tight start may only open up
         bad = c < limit[:, None] - 1e-9
         for p in np.flatnonzero(bad.any(axis=1)):
@@ -462,17 +473,7 @@ class _Verifier:
                 extra={"pair": [a, b], "closest_time": float(ts[i])},
             )
 
-    def _balance(self, frames: dict[str, ChainFrames], n: int, ts: np.ndarray, moving_legs: bool) -> None:
-        if moving_legs:
-            margins = np.array([support_state(_frame_slice(frames, i), 1).margin[0] for i in range(n)])
-        else:
-            legs = tuple(self.start[s.joint] for c in ("LLeg", "RLeg") for s in CHAIN_BY_NAME[c].steps)
-            polygon = _still_support(legs)
-            start_margin = float(support_state(_frame_slice(frames, 0), 1, polygon).margin[0])
-            limit = min(self.cfg.balance_margin_m, start_margin)
-            if support_box_margin(frames, polygon) >= limit:
-                return  # even the CoM's bounding box over the motion keeps the margin
-            margins = support_state(frames, n, polygon).margin
+    def _balance(self, margins: np.ndarray, ts: np.ndarray) -> None:
         limit = min(self.cfg.balance_margin_m, float(margins[0]))
         bad = margins < limit - 1e-9
         if bad.any():
@@ -493,6 +494,13 @@ def _still_chain(name: str, angles: tuple[float, ...]) -> ChainFrames:
     """Frames of a chain held at one pose (the legs in a stance), shared across verifications."""
     chain = CHAIN_BY_NAME[name]
     return chain_frames(chain, {s.joint: np.array([a]) for s, a in zip(chain.steps, angles, strict=True)}, 1)
+
+
+@lru_cache(maxsize=64)
+def _stance(legs: tuple[float, ...]) -> fastcheck.Stance:
+    """The compiled loop's constants for a leg stance (12 angles, left leg first)."""
+    still = {"LLeg": _still_chain("LLeg", legs[:6]), "RLeg": _still_chain("RLeg", legs[6:])}
+    return fastcheck.prepare_stance(still, _still_support(legs))
 
 
 @lru_cache(maxsize=64)

@@ -46,9 +46,7 @@ def _load(path: str, compute_type: str, threads: int) -> Any:
     try:
         from faster_whisper import WhisperModel
     except ImportError:
-        raise ModelUnavailableError(
-            "faster-whisper is not installed", "pip install 'resinhr[perception]'"
-        ) from None
+        raise ModelUnavailableError("faster-whisper is not installed", "pip install 'resinhr[perception]'") from None
     if not Path(path, "model.bin").is_file():
         raise ModelUnavailableError(
             f"no CTranslate2 Whisper model in {path} (model.bin missing)",
@@ -97,6 +95,4 @@ def transcribe(samples: np.ndarray, offset: float = 0.0, config: PerceptionConfi
                     Word(token, round(offset + w.start, 4), round(offset + max(w.end, w.start), 4),
                          round(float(w.probability), 4))
                 )  # fmt: skip
-    return AsrResult(
-        tuple(words), " ".join(t for t in texts if t), info.language, float(info.language_probability)
-    )
+    return AsrResult(tuple(words), " ".join(t for t in texts if t), info.language, float(info.language_probability))

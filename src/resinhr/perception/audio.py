@@ -58,9 +58,7 @@ def load_audio(source: str | Path | bytes, config: PerceptionConfig | None = Non
         try:
             data = path.read_bytes()
         except OSError as e:
-            raise AudioInputError(
-                f"cannot read {name}: {e.strerror}", "check the file's permissions"
-            ) from None
+            raise AudioInputError(f"cannot read {name}: {e.strerror}", "check the file's permissions") from None
     if not data:
         raise AudioInputError(f"audio file {name} is empty (0 bytes)", "record or export the audio again")
     _check_wav_container(data, name)
@@ -94,9 +92,7 @@ def audio_from_array(
     if x.size == 0:
         raise AudioInputError(f"{source} holds no samples (0 s of audio)", "record or export the audio again")
     if not np.isfinite(x).all():
-        raise AudioInputError(
-            f"{source} holds NaN or infinite samples", "the file is corrupt; export it again"
-        )
+        raise AudioInputError(f"{source} holds NaN or infinite samples", "the file is corrupt; export it again")
     duration = x.size / sample_rate
     _check_duration(duration, source, cfg)
     if sample_rate != TARGET_RATE:
@@ -224,9 +220,7 @@ def _decode_av(data: bytes, name: str, cfg: PerceptionConfig) -> tuple[np.ndarra
             for out in resampler.resample(None):
                 chunks.append(out.to_ndarray().reshape(-1))
         except (av.error.FFmpegError, ValueError) as e:
-            raise AudioInputError(
-                f"{name} is corrupt or truncated ({e})", "export the recording again"
-            ) from None
+            raise AudioInputError(f"{name} is corrupt or truncated ({e})", "export the recording again") from None
     if not chunks:
         raise AudioInputError(f"{name} holds no decodable audio", "export the recording again")
     return np.concatenate(chunks).astype(np.float32), rate, channels

@@ -61,9 +61,7 @@ def classify(
     scores: dict[str, float] = {}
     for name, (pv, pa) in cfg.prototypes.items():
         d2 = (valence - pv) ** 2 + (arousal - pa) ** 2
-        scores[name] = -d2 / (2.0 * cfg.prototype_sigma**2) + cfg.lexicon_bonus * lexicon_shares.get(
-            name, 0.0
-        )
+        scores[name] = -d2 / (2.0 * cfg.prototype_sigma**2) + cfg.lexicon_bonus * lexicon_shares.get(name, 0.0)
     top = max(scores.values())
     exp = {k: math.exp(v - top) for k, v in scores.items()}
     z = sum(exp.values())

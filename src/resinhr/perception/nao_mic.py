@@ -77,9 +77,7 @@ class NaoMicrophone:
         try:
             import qi
         except ImportError:
-            raise AudioDeviceError(
-                "the qi package is not installed", "pip install 'resinhr[perception]'"
-            ) from None
+            raise AudioDeviceError("the qi package is not installed", "pip install 'resinhr[perception]'") from None
         session = qi.Session()
         try:
             session.connect(self.url)

@@ -43,9 +43,7 @@ class Norms:
 def _load_norms(path: str | None) -> Norms:
     try:
         if path is None:
-            text = (
-                resources.files("resinhr.perception").joinpath("data/prosody_norms.json").read_text("utf-8")
-            )
+            text = resources.files("resinhr.perception").joinpath("data/prosody_norms.json").read_text("utf-8")
         else:
             text = Path(path).read_text(encoding="utf-8")
         raw: dict[str, Any] = json.loads(text)

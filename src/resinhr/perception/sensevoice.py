@@ -43,9 +43,7 @@ _HINT = (
 def resolve_runtime(config: PerceptionConfig) -> tuple[str, Path]:
     """Which runtime reads the configured model directory; a clear error when there is none."""
     if not config.sensevoice_model:
-        raise ModelUnavailableError(
-            "perception.ser is 'sensevoice' but no SenseVoice model is configured", _HINT
-        )
+        raise ModelUnavailableError("perception.ser is 'sensevoice' but no SenseVoice model is configured", _HINT)
     d = Path(config.sensevoice_model).expanduser()
     if not d.is_dir():
         raise ModelUnavailableError(f"SenseVoice model directory {d} does not exist", _HINT)
@@ -55,9 +53,7 @@ def resolve_runtime(config: PerceptionConfig) -> tuple[str, Path]:
     if runtime == "auto":
         runtime = "sherpa-onnx" if has_onnx else "funasr" if has_torch else ""
     if runtime == "sherpa-onnx" and not has_onnx:
-        raise ModelUnavailableError(
-            f"{d} holds no sherpa-onnx SenseVoice model (model*.onnx + tokens.txt)", _HINT
-        )
+        raise ModelUnavailableError(f"{d} holds no sherpa-onnx SenseVoice model (model*.onnx + tokens.txt)", _HINT)
     if runtime == "funasr" and not has_torch:
         raise ModelUnavailableError(f"{d} holds no FunASR SenseVoice model (model.pt)", _HINT)
     if not runtime:
@@ -77,7 +73,11 @@ def _sherpa(model_dir: str, threads: int) -> Any:
     model = d / "model.int8.onnx" if (d / "model.int8.onnx").is_file() else sorted(d.glob("model*.onnx"))[0]
     return sherpa_onnx.OfflineRecognizer.from_sense_voice(
         # language "" lets SenseVoice detect it; ITN off keeps the text as spoken
-        model=str(model), tokens=str(d / "tokens.txt"), num_threads=threads, use_itn=False, language=""
+        model=str(model),
+        tokens=str(d / "tokens.txt"),
+        num_threads=threads,
+        use_itn=False,
+        language="",
     )
 
 
@@ -92,9 +92,7 @@ def _funasr(model_dir: str) -> Any:
     return AutoModel(model=model_dir, device="cpu", disable_update=True)
 
 
-def words_from_tokens(
-    tokens: list[str], times: list[float], end: float, offset: float = 0.0
-) -> tuple[Word, ...]:
+def words_from_tokens(tokens: list[str], times: list[float], end: float, offset: float = 0.0) -> tuple[Word, ...]:
     """Group SentencePiece tokens ("▁hel", "lo") into words timed by their first token's start."""
     groups: list[tuple[str, float]] = []
     for tok, t in zip(tokens, times, strict=False):
@@ -160,9 +158,7 @@ class SenseVoicePerceiver:
         start, end = regions[0].start, regions[-1].end
         a0, a1 = max(0.0, start - cfg.asr_pad_s), min(audio.duration, end + cfg.asr_pad_s)
         raw, words = self._recognise(audio.crop(a0, a1))
-        words = tuple(
-            Word(w.text, round(w.start + a0, 4), round(w.end + a0, 4), w.probability) for w in words
-        )
+        words = tuple(Word(w.text, round(w.start + a0, 4), round(w.end + a0, 4), w.probability) for w in words)
         t1 = time.perf_counter()
         return self.turn_from_raw(raw, words, audio, start, end, evidence={"asr_s": round(t1 - t0, 4)})
 

@@ -89,8 +89,7 @@ def parse_rich_transcription(raw: str) -> RichTranscription:
     if not _TAG.search(raw):
         if any(ch in _EMOJI for ch in raw):
             raise ValueError(
-                "this looks like rich_transcription_postprocess output (emoji, no <|tags|>); "
-                "pass SenseVoice's raw text"
+                "this looks like rich_transcription_postprocess output (emoji, no <|tags|>); pass SenseVoice's raw text"
             )
         return RichTranscription((RichSegment(None, Emotion.UNKNOWN, None, None, None, raw.strip()),))
     segments: list[RichSegment] = []
@@ -104,9 +103,7 @@ def parse_rich_transcription(raw: str) -> RichTranscription:
     pos = 0
 
     def close(text: str) -> None:
-        segments.append(
-            RichSegment(lang, emo or Emotion.UNKNOWN, emo_tag, event, itn, text.strip(), tuple(other))
-        )
+        segments.append(RichSegment(lang, emo or Emotion.UNKNOWN, emo_tag, event, itn, text.strip(), tuple(other)))
 
     for m in _TAG.finditer(raw):
         between = raw[pos : m.start()]

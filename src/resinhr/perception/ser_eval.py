@@ -68,9 +68,7 @@ def parse_ravdess_name(name: str) -> RavdessName:
     stem = Path(name).stem
     m = _RAVDESS_NAME.match(stem)
     if not m:
-        raise ValueError(
-            f"{name!r} is not a RAVDESS name (seven two-digit fields, e.g. 03-01-01-01-02-01-01)"
-        )
+        raise ValueError(f"{name!r} is not a RAVDESS name (seven two-digit fields, e.g. 03-01-01-01-02-01-01)")
     f = [int(g) for g in m.groups()]
     checks = [
         (f[0] in (1, 2, 3), "modality"), (f[1] in (1, 2), "vocal channel"),
@@ -150,9 +148,7 @@ def _collect_csv(path: Path) -> list[Item]:
         except ValueError as e:
             raise InputFileError(f"{path}:{i}: {e}") from None
         f = Path(row[0].strip())
-        items.append(
-            Item(f if f.is_absolute() else path.parent / f, label, row[2].strip() if len(row) > 2 else None)
-        )
+        items.append(Item(f if f.is_absolute() else path.parent / f, label, row[2].strip() if len(row) > 2 else None))
     if not items:
         raise InputFileError(f"{path} lists no files", "one path,label per line")
     return items
@@ -252,15 +248,11 @@ def format_report(report: Report) -> str:
     acc = report.accuracy
     lines.append(f"accuracy: {acc:.3f}" if acc is not None else "accuracy: n/a")
     w = report.wer
-    lines.append(
-        f"WER: {w:.3f} ({report.word_errors}/{report.reference_words} words)" if w is not None else "WER: n/a"
-    )
+    lines.append(f"WER: {w:.3f} ({report.word_errors}/{report.reference_words} words)" if w is not None else "WER: n/a")
     if report.latencies_s:
         lat = sorted(report.latencies_s)
         lines.append(f"latency p50: {lat[len(lat) // 2]:.3f} s  max: {lat[-1]:.3f} s")
-    lines.append(
-        "recall: " + "  ".join(f"{k}={'n/a' if v is None else f'{v:.2f}'}" for k, v in report.recall.items())
-    )
+    lines.append("recall: " + "  ".join(f"{k}={'n/a' if v is None else f'{v:.2f}'}" for k, v in report.recall.items()))
     short = [name[:4] for name in report.labels]
     lines.append("confusion (rows: truth, columns: predicted)")
     lines.append(" " * 10 + " ".join(f"{s:>5}" for s in short))

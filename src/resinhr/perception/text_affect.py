@@ -54,9 +54,7 @@ def _vader() -> Any:
     try:
         from vaderSentiment.vaderSentiment import SentimentIntensityAnalyzer
     except ImportError:
-        raise ModelUnavailableError(
-            "vaderSentiment is not installed", "pip install 'resinhr[perception]'"
-        ) from None
+        raise ModelUnavailableError("vaderSentiment is not installed", "pip install 'resinhr[perception]'") from None
     return SentimentIntensityAnalyzer()
 
 
@@ -123,11 +121,7 @@ def analyze_text(text: str, config: FusionConfig | None = None) -> TextAffect:
     # one polar word among many says less than three: the balance counts fully from three words on
     polarity = (pos - neg) / max(pos + neg, 3)
     weight = cfg.vader_weight + cfg.lexicon_polarity_weight
-    valence = (
-        10.0 * (cfg.vader_weight * compound + cfg.lexicon_polarity_weight * polarity) / weight
-        if weight
-        else 0.0
-    )
+    valence = 10.0 * (cfg.vader_weight * compound + cfg.lexicon_polarity_weight * polarity) / weight if weight else 0.0
     return TextAffect(
         valence=round(valence, 4),
         arousal=None if arousal is None else round(arousal, 4),

@@ -65,8 +65,6 @@ def _masses_by_chain() -> dict[str, list[tuple[str, float, np.ndarray]]]:
 
 
 _MASSES_BY_CHAIN = _masses_by_chain()
-#: how far each link's CoM sits from its joint (m), for bounding it over a motion
-_COM_REACH = {(j, tuple(c)): float(np.linalg.norm(c)) for j, _m, c in MASS_TABLE if j is not None}
 
 
 def _chain_moment(chain: str, cf: ChainFrames) -> np.ndarray:
@@ -152,40 +150,6 @@ def _signed_inside_distance(polygon: np.ndarray, xy: np.ndarray) -> np.ndarray:
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
     d = np.einsum("nkj,kj->nk", xy[:, None, :] - a[None], normal)
     return d.min(axis=1)
-
-
-def com_box(frames: Mapping[str, ChainFrames]) -> tuple[np.ndarray, np.ndarray]:
-    """A box (lo, hi in the torso frame) that holds the whole-body CoM in every frame.
-
-    A link's CoM sits at a fixed offset c from its joint, so it stays within |c| of the joint's
-    positions over the motion: the box of those positions grown by |c| bounds it. Still chains
-    (one frame) contribute their exact moment.
-    """
-    lo = _TORSO_MOMENT.copy()
-    hi = _TORSO_MOMENT.copy()
-    for name, cf in frames.items():
-        links = _MASSES_BY_CHAIN.get(name, ())
-        if not links:
-            continue
-        if cf.positions[links[0][0]].shape[-1] == 1:
-            exact = chain_moment(name, cf)[:, 0]
-            lo += exact
-            hi += exact
-            continue
-        for joint, mass, com in links:
-            p = cf.positions[joint]
-            r = _COM_REACH[(joint, tuple(com))]
-            lo += mass * (p.min(axis=1) - r)
-            hi += mass * (p.max(axis=1) + r)
-    return lo / TOTAL_MASS, hi / TOTAL_MASS
-
-
-def support_box_margin(frames: Mapping[str, ChainFrames], polygon: SupportPolygon) -> float:
-    """A lower bound of the CoM projection's distance inside the polygon over all frames."""
-    lo, hi = com_box(frames)
-    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-    xy = ((corners - polygon.origin) @ polygon.ground)[:, :2]
-    return float(_signed_inside_distance(polygon.polygon, xy).min())
 
 
 @dataclass(frozen=True)

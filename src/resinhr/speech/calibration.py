@@ -59,9 +59,7 @@ def collect_samples(
     """Durations of the corpus as the backend speaks it: synthesized when it can, else spoken."""
     samples = []
     for n, item in enumerate(items):
-        voices = [item.voice(voice)] + (
-            [v.with_(voice=voice) for v in _extra_voices(item)] if contrast else []
-        )
+        voices = [item.voice(voice)] + ([v.with_(voice=voice) for v in _extra_voices(item)] if contrast else [])
         for v in voices:
             if tts.can_synthesize:
                 dur = tts.synthesize(item.text, v).duration
@@ -91,9 +89,7 @@ def evaluate(model: DurationModel, samples: Iterable[Sample]) -> dict[str, float
 def fit_from_samples(samples: Sequence[Sample], engine: str, voice: str) -> DurationFit:
     train = [s for s in samples if not s.held_out]
     test = [s for s in samples if s.held_out]
-    coefs = fit_coefficients(
-        [design_row(text_features(s.text), s.voice) for s in train], [s.duration for s in train]
-    )
+    coefs = fit_coefficients([design_row(text_features(s.text), s.voice) for s in train], [s.duration for s in train])
     fit = DurationFit(engine, voice, coefs)
     model = DurationModel(fit)
     stats: dict[str, Any] = {
@@ -133,9 +129,7 @@ def save_fit(fit: DurationFit, path: Path | None = None) -> Path:
     fits[fit.key] = fit
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
-    tmp.write_text(
-        json.dumps({"fits": [f.to_dict() for f in fits.values()]}, indent=2) + "\n", encoding="utf-8"
-    )
+    tmp.write_text(json.dumps({"fits": [f.to_dict() for f in fits.values()]}, indent=2) + "\n", encoding="utf-8")
     tmp.replace(path)
     return path
 
@@ -146,9 +140,7 @@ def load_model(engine: str, voice: str = "en-us", path: str | Path | None = None
     if path is not None:
         p = Path(path)
         if not p.is_file():
-            raise SpeechError(
-                f"duration fit file {p} does not exist", "run `resinhr speech calibrate --out` first"
-            )
+            raise SpeechError(f"duration fit file {p} does not exist", "run `resinhr speech calibrate --out` first")
         sources.append((str(p), _read(p)))
     else:
         sources.append((str(user_fits_path()), _read(user_fits_path())))

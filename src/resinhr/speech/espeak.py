@@ -68,9 +68,7 @@ class _Event(ctypes.Structure):
     ]
 
 
-_CALLBACK = ctypes.CFUNCTYPE(
-    ctypes.c_int, ctypes.POINTER(ctypes.c_short), ctypes.c_int, ctypes.POINTER(_Event)
-)
+_CALLBACK = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.POINTER(ctypes.c_short), ctypes.c_int, ctypes.POINTER(_Event))
 
 
 @dataclass(frozen=True, slots=True)
@@ -101,9 +99,7 @@ class _Engine:
         try:
             lib = ctypes.CDLL(lib_path)
         except OSError as e:
-            raise SpeechError(
-                f"cannot load libespeak-ng from {lib_path}: {e}", "reinstall espeakng-loader"
-            ) from None
+            raise SpeechError(f"cannot load libespeak-ng from {lib_path}: {e}", "reinstall espeakng-loader") from None
         lib.espeak_Initialize.restype = ctypes.c_int
         lib.espeak_Initialize.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_char_p, ctypes.c_int]
         lib.espeak_Info.restype = ctypes.c_char_p
@@ -159,9 +155,7 @@ class _Engine:
             self.lib.espeak_SetParameter(_P_RANGE, 50, 0)
             self._chunks, self._events = [], []
             data = ssml.encode("utf-8")
-            rc = self.lib.espeak_Synth(
-                data, len(data) + 1, 0, _POS_CHARACTER, 0, _CHARS_UTF8 | _SSML, None, None
-            )
+            rc = self.lib.espeak_Synth(data, len(data) + 1, 0, _POS_CHARACTER, 0, _CHARS_UTF8 | _SSML, None, None)
             if rc != 0:
                 raise SpeechError(f"espeak-ng synthesis failed (code {rc})", "try a shorter or plainer text")
             pcm = np.concatenate(self._chunks) if self._chunks else np.zeros(0, dtype=np.int16)
@@ -178,9 +172,7 @@ def _locate(choice: LibraryChoice) -> tuple[str, bytes | None, str]:
         if found:
             return found, None, "system"
         if choice == "system":
-            raise SpeechError(
-                "no system libespeak-ng found", "install the Debian package libespeak-ng1 or use 'wheel'"
-            )
+            raise SpeechError("no system libespeak-ng found", "install the Debian package libespeak-ng1 or use 'wheel'")
     try:
         import espeakng_loader
     except ImportError:

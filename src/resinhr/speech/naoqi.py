@@ -48,9 +48,7 @@ def naoqi_tags(voice: VoiceSettings) -> str:
     return f"\\rst\\ \\vct={pitch}\\ \\rspd={speed}\\ \\vol={volume}\\ "
 
 
-def render_naoqi_text(
-    text: str, voice: VoiceSettings, marks: Sequence[MarkRequest] = ()
-) -> tuple[str, dict[int, str]]:
+def render_naoqi_text(text: str, voice: VoiceSettings, marks: Sequence[MarkRequest] = ()) -> tuple[str, dict[int, str]]:
     """The tagged text for ``say`` and the bookmark number of each user mark."""
     text = check_text(text)
     spans = words_of(text)
@@ -174,9 +172,7 @@ class NaoqiTTS:
 
         def emit(kind: str, index: int | None = None, name: str = "") -> None:
             now = clock.now()
-            ev = SpeechEvent(
-                kind, now, now - (obs.started if obs.started is not None else t_call), index, name
-            )  # type: ignore[arg-type]
+            ev = SpeechEvent(kind, now, now - (obs.started if obs.started is not None else t_call), index, name)  # type: ignore[arg-type]
             events.append(ev)
             if on_event is not None:
                 on_event(ev)
@@ -231,9 +227,7 @@ class NaoqiTTS:
                 sub = memory.subscriber(key)
                 links.append((sub, sub.signal.connect(fn)))
         except RuntimeError as e:
-            raise SpeechError(
-                f"cannot subscribe to NAOqi speech events: {e}", "is ALMemory running?"
-            ) from None
+            raise SpeechError(f"cannot subscribe to NAOqi speech events: {e}", "is ALMemory running?") from None
         try:
             future = tts.say(tagged, _async=True)
             waited = 0.0
@@ -252,9 +246,7 @@ class NaoqiTTS:
                         "check the robot, or raise speech.naoqi_timeout_s",
                     )
                 if future.isFinished() and future.hasError():
-                    raise SpeechError(
-                        f"NAOqi refused to speak: {future.error()}", "check the text and the robot"
-                    )
+                    raise SpeechError(f"NAOqi refused to speak: {future.error()}", "check the text and the robot")
             if not obs.interrupted:
                 all_marks.wait(self.grace_s)
         finally:

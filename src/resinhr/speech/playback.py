@@ -99,6 +99,4 @@ def play_clip(
         if sink is not None:
             sink.stop()
         emit("interrupted", None, "")
-    return Playback(
-        clip=clip, events=tuple(events), started_at=t0, ended_at=clock.now(), interrupted=interrupted
-    )
+    return Playback(clip=clip, events=tuple(events), started_at=t0, ended_at=clock.now(), interrupted=interrupted)
