@@ -83,3 +83,8 @@ def test_demo_writes_its_files(tmp_path):
     assert summary["motions"]["wave_hello_bezier.py"]["violations"] == []
     assert (out / "poses.png").stat().st_size > 10_000
     assert (out / "infeasible.repaired.py").read_text().count("names.append") >= 5
+    heard = summary["speech"]["user_turn"]
+    assert "driving test" in heard["transcript"].lower() and heard["valence"] > 0
+    reply = summary["speech"]["reply"]
+    assert reply["duration"] > 2 and len(reply["words"]) == 11
+    assert (out / "speech.wav").stat().st_size > 50_000 and (out / "user.wav").exists()

@@ -1,8 +1,10 @@
 """`resinhr demo`: the offline main job, the most complete thing resinhr runs today.
 
-It reads the bundled motions (real Choregraphe export layouts and motion JSON), verifies them
-against NAO V6's body, repairs a deliberately infeasible one into a feasible motion, and renders
-the standard postures and the wave's key poses from the body model.
+It hears a user utterance (synthesized with espeak-ng, standing in for a recording) and reads its
+transcript, emotion, valence and arousal; voices a reply with the matching emotional prosody and its
+word times; reads the bundled motions (real Choregraphe export layouts and motion JSON), verifies
+them against NAO V6's body, repairs a deliberately infeasible one into a feasible motion; and
+renders the standard postures and the wave's key poses from the body model.
 """
 
 from __future__ import annotations
@@ -16,13 +18,50 @@ from rich.console import Console
 
 from resinhr import __version__
 from resinhr.cli.check import violations_table
-from resinhr.core.config import load_config
+from resinhr.cli.speech import write_wav
+from resinhr.core.config import ResinConfig, load_config
 from resinhr.motion.examples import EXAMPLES, example_path
 from resinhr.motion.formats import load_motion, save_motion
 from resinhr.motion.repair import repair
 from resinhr.motion.verifier import VerifyContext, verify
+from resinhr.robot import fastcheck
 from resinhr.robot.balance import TOTAL_MASS, center_of_mass
 from resinhr.robot.render import render_poses
+
+
+USER_LINE = "I finally passed my driving test today, I am so happy!"
+ROBOT_LINE = "That is wonderful news! Congratulations, you worked so hard for it."
+
+
+def _speech_round_trip(cfg: ResinConfig, out: Path, console: Console) -> dict:
+    """Hear a (synthesized) user, then voice the reply with the user's emotion."""
+    from resinhr.perception import audio_from_array, get_perceiver
+    from resinhr.speech import make_tts, prosody_for
+
+    tts = make_tts(cfg.speech)
+    user_clip = tts.synthesize(USER_LINE, prosody_for("HAPPY", 7.0, 6.0, cfg.speech.voice))
+    write_wav(out / "user.wav", user_clip.pcm, user_clip.sample_rate)
+    t0 = time.perf_counter()
+    perceiver = get_perceiver(cfg.perception)
+    perceiver.warm_up()
+    loaded = time.perf_counter()
+    turn = perceiver.perceive(audio_from_array(user_clip.pcm, user_clip.sample_rate, cfg.perception, "user.wav"))
+    heard = time.perf_counter()
+    console.print(
+        f"heard ({(heard - loaded) * 1000:.0f} ms, models loaded in {loaded - t0:.1f} s): "
+        f"“{turn.transcript}” — {turn.emotion.value} ({turn.emotion_confidence:.2f}), "
+        f"valence {turn.valence:+.1f}, arousal {turn.arousal:+.1f}, {turn.duration:.2f} s of speech"
+    )
+    voice = prosody_for(turn.emotion.value, turn.valence, turn.arousal, cfg.speech.voice)
+    reply = tts.synthesize(ROBOT_LINE, voice)
+    write_wav(out / "speech.wav", reply.pcm, reply.sample_rate)
+    (out / "speech.json").write_text(json.dumps(reply.to_dict(), indent=1), encoding="utf-8")
+    words = ", ".join(f"{w.text}@{w.start:.2f}s" for w in reply.words[:5])
+    console.print(
+        f"reply voiced with pitch ×{voice.pitch:.2f}, rate ×{voice.rate:.2f}, volume {voice.volume:.2f}: "
+        f"{reply.duration:.2f} s, {len(reply.words)} words ({words}, …) → {out / 'speech.wav'}"
+    )
+    return {"user_turn": turn.to_dict(), "reply": reply.to_dict()}
 
 
 def register(app: typer.Typer) -> None:
@@ -44,7 +83,10 @@ def register(app: typer.Typer) -> None:
             f"{body.speed_safety_factor:.0%} of no-load; StandInit CoM at x={com[0] * 1000:.1f} mm, "
             f"z={com[2] * 1000:.1f} mm (torso frame)"
         )
-        summary: dict = {"motions": {}}
+        summary: dict = {"motions": {}, "speech": _speech_round_trip(cfg, out, console)}
+        t0 = time.perf_counter()
+        fastcheck.warm_up()  # compiles the collision/balance loop on a machine's first run, then loads it
+        console.print(f"verifier ready in {(time.perf_counter() - t0) * 1000:.0f} ms")
         for name in EXAMPLES:
             tl = load_motion(example_path(name))
             t0 = time.perf_counter()
