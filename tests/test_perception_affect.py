@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from resinhr.core.config import FusionConfig, PerceptionConfig, load_config
+from resinhr.core.emotion import Emotion
 from resinhr.core.errors import ConfigError
-from resinhr.core.turn import Emotion, Prosody, UserTurn, Word, clamp_va
+from resinhr.core.turn import Prosody, UserTurn, Word, clamp_va
 from resinhr.perception.fusion import classify, fuse, prosodic_score
 from resinhr.perception.prosody import count_syllables, load_norms, measure
 from resinhr.perception.text_affect import TextAffect, analyze_text

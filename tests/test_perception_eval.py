@@ -9,8 +9,9 @@ import pytest
 
 from perception_support import espeak
 from resinhr.cli.main import main
+from resinhr.core.emotion import Emotion
 from resinhr.core.errors import AudioInputError, InputFileError
-from resinhr.core.turn import Emotion, UserTurn
+from resinhr.core.turn import UserTurn
 from resinhr.perception.ser_eval import (
     Item,
     collect,

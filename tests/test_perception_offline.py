@@ -14,8 +14,8 @@ import soundfile as sf
 from perception_support import ALSA_CLIPS, alsa_clip, energy_span, espeak, pyannote_sample, stm_transcript
 from resinhr.cli.main import main
 from resinhr.core.config import PerceptionConfig
+from resinhr.core.emotion import Emotion
 from resinhr.core.errors import NoSpeechError
-from resinhr.core.turn import Emotion
 from resinhr.perception import get_perceiver, perceive_file
 from resinhr.perception.ser_eval import word_errors
 

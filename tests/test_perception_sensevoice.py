@@ -11,8 +11,8 @@ import pytest
 
 from perception_support import alsa_clip
 from resinhr.core.config import FusionConfig, PerceptionConfig
+from resinhr.core.emotion import Emotion
 from resinhr.core.errors import ModelUnavailableError, NoSpeechError
-from resinhr.core.turn import Emotion
 from resinhr.perception.audio import load_audio
 from resinhr.perception.sensevoice import SenseVoicePerceiver, resolve_runtime, words_from_tokens
 from resinhr.perception.sensevoice_tags import emotion_to_va, parse_rich_transcription

@@ -6,7 +6,8 @@ import itertools
 
 import pytest
 
-from resinhr.core.speech import Emotion, VoiceSettings
+from resinhr.core.emotion import Emotion
+from resinhr.core.speech import VoiceSettings
 from resinhr.speech.espeak import espeak_params
 from resinhr.speech.naoqi import naoqi_tags, render_naoqi_text
 from resinhr.speech.prosody import DEFAULT_AFFECT, prosody_for

@@ -11,8 +11,9 @@ from typing import Annotated
 import typer
 
 from resinhr.core.config import load_config
+from resinhr.core.emotion import Emotion
 from resinhr.core.errors import InputFileError, SpeechError
-from resinhr.core.speech import Emotion, VoiceSettings
+from resinhr.core.speech import VoiceSettings
 
 
 def _voice(emotion: str, valence: float | None, arousal: float | None, voice: str) -> tuple[Emotion, VoiceSettings]:

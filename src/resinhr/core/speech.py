@@ -8,35 +8,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from enum import StrEnum
 from typing import Any, Literal
 
 import numpy as np
 
-
-class Emotion(StrEnum):
-    """SenseVoice's emotion labels plus UNKNOWN."""
-
-    NEUTRAL = "NEUTRAL"
-    HAPPY = "HAPPY"
-    SAD = "SAD"
-    ANGRY = "ANGRY"
-    FEARFUL = "FEARFUL"
-    DISGUSTED = "DISGUSTED"
-    SURPRISED = "SURPRISED"
-    UNKNOWN = "UNKNOWN"
-
-    @classmethod
-    def parse(cls, value: str | Emotion) -> Emotion:
-        """Case-insensitive; SenseVoice's ``<|HAPPY|>`` form is accepted too."""
-        if isinstance(value, Emotion):
-            return value
-        key = str(value).strip().strip("<|>").upper()
-        try:
-            return cls(key)
-        except ValueError:
-            names = ", ".join(e.value.lower() for e in cls)
-            raise ValueError(f"unknown emotion {value!r}; use one of {names}") from None
+# re-exported: the one Emotion lives in core.emotion
+from resinhr.core.emotion import Emotion as Emotion
 
 
 @dataclass(frozen=True, slots=True)

@@ -9,29 +9,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field
-from enum import StrEnum
 from typing import Any
+
+from resinhr.core.emotion import Emotion
 
 VA_MIN = -10.0
 VA_MAX = 10.0
-
-
-class Emotion(StrEnum):
-    """SenseVoice's emotion labels plus UNKNOWN (no or contradictory evidence)."""
-
-    NEUTRAL = "NEUTRAL"
-    HAPPY = "HAPPY"
-    SAD = "SAD"
-    ANGRY = "ANGRY"
-    FEARFUL = "FEARFUL"
-    DISGUSTED = "DISGUSTED"
-    SURPRISED = "SURPRISED"
-    UNKNOWN = "UNKNOWN"
-
-    @classmethod
-    def known(cls) -> tuple[Emotion, ...]:
-        """The seven labels a classifier can choose between (UNKNOWN is the abstention)."""
-        return tuple(e for e in cls if e is not cls.UNKNOWN)
 
 
 def clamp_va(x: float) -> float:

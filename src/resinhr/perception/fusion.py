@@ -21,7 +21,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from resinhr.core.config import FusionConfig
-from resinhr.core.turn import Emotion, Prosody, clamp_va
+from resinhr.core.emotion import Emotion
+from resinhr.core.turn import Prosody, clamp_va
 from resinhr.perception.text_affect import TextAffect
 
 

@@ -23,8 +23,9 @@ from typing import Any
 import numpy as np
 
 from resinhr.core.config import PerceptionConfig
+from resinhr.core.emotion import Emotion
 from resinhr.core.errors import ModelUnavailableError, NoSpeechError
-from resinhr.core.turn import Emotion, UserTurn, Word, clamp_va
+from resinhr.core.turn import UserTurn, Word, clamp_va
 from resinhr.perception import vad
 from resinhr.perception.audio import Audio
 from resinhr.perception.fusion import prosodic_score

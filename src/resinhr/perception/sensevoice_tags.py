@@ -13,7 +13,7 @@ import re
 from dataclasses import dataclass
 
 from resinhr.core.config import FusionConfig
-from resinhr.core.turn import Emotion
+from resinhr.core.emotion import Emotion
 
 _TAG = re.compile(r"<\|([^|<>]*)\|>")
 _LANGUAGES = {"zh", "en", "yue", "ja", "ko", "nospeech", "auto"}

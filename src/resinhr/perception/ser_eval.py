@@ -17,8 +17,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from resinhr.core.emotion import Emotion
 from resinhr.core.errors import InputFileError, ResinError
-from resinhr.core.turn import Emotion, UserTurn
+from resinhr.core.turn import UserTurn
 
 RAVDESS_EMOTIONS = {
     1: "neutral", 2: "calm", 3: "happy", 4: "sad", 5: "angry", 6: "fearful", 7: "disgust", 8: "surprised",

@@ -19,8 +19,8 @@ from importlib import resources
 from typing import Any
 
 from resinhr.core.config import FusionConfig
+from resinhr.core.emotion import Emotion
 from resinhr.core.errors import ModelUnavailableError
-from resinhr.core.turn import Emotion
 
 #: NRC categories that name one of the recogniser's emotions.
 NRC_TO_EMOTION = {

@@ -7,8 +7,9 @@
 from __future__ import annotations
 
 from resinhr.core.config import SpeechConfig
+from resinhr.core.emotion import Emotion
 from resinhr.core.errors import SpeechError
-from resinhr.core.speech import Emotion, Mark, Playback, SpeechClip, SpeechEvent, VoiceSettings, WordTiming
+from resinhr.core.speech import Mark, Playback, SpeechClip, SpeechEvent, VoiceSettings, WordTiming
 from resinhr.speech.duration import DurationModel
 from resinhr.speech.prosody import DEFAULT_AFFECT, prosody_for
 from resinhr.speech.protocol import TTS

@@ -9,7 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from importlib import resources
 
-from resinhr.core.speech import Emotion, VoiceSettings
+from resinhr.core.emotion import Emotion
+from resinhr.core.speech import VoiceSettings
 from resinhr.speech.prosody import DEFAULT_AFFECT, prosody_for
 
 _EMOTIONS = tuple(Emotion)

@@ -17,7 +17,8 @@ render (its pitch parameter spans ×0.66…×1.67 of the voice's F0); NAOqi's ``
 
 from __future__ import annotations
 
-from resinhr.core.speech import Emotion, VoiceSettings
+from resinhr.core.emotion import Emotion
+from resinhr.core.speech import VoiceSettings
 
 PITCH_RANGE = (0.6, 1.6)
 RATE_RANGE = (0.6, 1.5)
