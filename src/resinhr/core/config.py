@@ -48,6 +48,17 @@ class RobotConfig(_Section):
         description="fraction of the smaller of the URDF and V6-derived no-load speeds a plan may use",
     )
     motion_cycle_s: float = Field(0.02, gt=0.0, le=0.1, description="ALMotion's control period")
+    backend: Literal["sim", "naoqi"] = Field("sim", description="robot backend: the simulator or a NAO over qi")
+    naoqi_url: str = Field("tcp://127.0.0.1:9559", description="NAOqi endpoint for backend = naoqi")
+    connect_timeout_s: float = Field(5.0, gt=0.0, description="longest wait for the robot's qi session")
+    servo_speed_factor: float = Field(
+        1.0,
+        gt=0.0,
+        le=1.0,
+        description="simulated servos' top speed as a fraction of the no-load speed (below 1: a loaded motor)",
+    )
+    servo_lag_s: float = Field(0.0, ge=0.0, le=1.0, description="simulated servos' first-order lag (0: none)")
+    play_audio: bool = Field(False, description="the simulator plays the speech on the speakers (sounddevice)")
 
 
 class VerifierConfig(_Section):

@@ -62,3 +62,18 @@ class ModelUnavailableError(ResinError):
 
 class AudioDeviceError(ResinError):
     """A microphone or a robot's audio service cannot be opened or stopped delivering audio."""
+
+
+class RobotConnectionError(ResinError):
+    """A robot cannot be reached, or its connection was lost while it was in use."""
+
+
+class UnsafeMotionError(ResinError):
+    """The final safety gate rejected a motion: nothing was sent to the robot.
+
+    ``violations`` lists every reason the verifier gave.
+    """
+
+    def __init__(self, message: str, hint: str | None = None, violations: Sequence[Violation] = ()) -> None:
+        super().__init__(message, hint)
+        self.violations = list(violations)
