@@ -1,0 +1,178 @@
+"""What every robot backend offers: the ``Robot`` protocol, its events and a performance's record.
+
+A performance starts speech and motion from one instant (``started_at``, a reading of the injected
+clock) and reports, as they happen, where the motion is (``MotionProgress``, once per motion cycle)
+and which word is being spoken (``SpeechWord``); ``ConnectionLost`` says the robot went away.
+
+The synchronization hook is deliberately small:
+
+- ``perform(timeline, speech, on_event=cb)`` calls ``cb(event)`` for every event, in clock order on
+  the simulator (from its own loop), from qi's threads on NAOqi (serialized: never two at once);
+- ``replace_remaining(timeline)``, callable from ``cb`` or any thread while a performance runs,
+  swaps the rest of the motion for ``timeline``: its t = 0 is the latest motion cycle (the pose the
+  robot is in), like a new ``angleInterpolationBezier`` call on NAOqi. It passes the safety gate
+  first; a rejected timeline raises ``UnsafeMotionError`` and the running motion goes on.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Literal, Protocol, runtime_checkable
+
+import numpy as np
+
+from resinhr.core.speech import Playback, SpeechClip, SpeechEvent, VoiceSettings
+
+if TYPE_CHECKING:
+    from resinhr.motion.timeline import Timeline
+
+StopReason = Literal["completed", "stopped", "connection_lost"]
+
+
+@dataclass(frozen=True, slots=True)
+class MotionProgress:
+    """One motion cycle. ``offset`` is seconds since the performance's start instant; ``keyframe``
+    counts the key times of the running timeline already reached; ``segment`` is 0 for the performed
+    timeline and grows by one with each ``replace_remaining``; ``angles`` are the executed angles."""
+
+    time: float
+    offset: float
+    cycle: int
+    keyframe: int
+    segment: int = 0
+    angles: Mapping[str, float] | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class SpeechWord:
+    """Word ``index`` of the text starts being spoken at clock reading ``time``."""
+
+    index: int
+    text: str
+    time: float
+    offset: float
+
+
+@dataclass(frozen=True, slots=True)
+class ConnectionLost:
+    time: float
+    reason: str
+
+
+RobotEvent = MotionProgress | SpeechWord | ConnectionLost
+EventHandler = Callable[[RobotEvent], None]
+
+
+@dataclass(frozen=True, slots=True)
+class Utterance:
+    """Speech to say during a performance: text, voice and optional marks (``MarkRequest``s).
+
+    ``tts`` is a ``resinhr.speech`` backend: the simulator synthesizes with it before the start
+    instant; NAOqi ignores it and speaks with the robot's own voice.
+    """
+
+    text: str
+    voice: VoiceSettings | None = None
+    tts: Any = None
+    marks: Sequence[Any] = ()
+
+
+Speech = Utterance | SpeechClip
+
+
+@dataclass(frozen=True, eq=False)
+class ExecutedTrajectory:
+    """The joint angles the robot actually had: ``angles`` (N, J) at clock readings ``times`` (N,).
+
+    ``commanded`` (N, J) is what the servos were told at those instants, when the backend knows it
+    (the simulator does; a NAO reports measured angles only).
+    """
+
+    times: np.ndarray
+    names: tuple[str, ...]
+    angles: np.ndarray
+    started_at: float
+    commanded: np.ndarray | None = None
+
+    @property
+    def offsets(self) -> np.ndarray:
+        return self.times - self.started_at
+
+    def column(self, name: str) -> np.ndarray:
+        return self.angles[:, self.names.index(name)]
+
+    def __len__(self) -> int:
+        return len(self.times)
+
+
+@dataclass(frozen=True, eq=False)
+class PerformanceResult:
+    """What a performance did. ``speech_started_at`` / ``motion_started_at`` are when each channel
+    actually started (their difference is the start skew); ``timelines`` holds (offset, timeline)
+    of every motion that was sent, the performed one first, as it passed the safety gate."""
+
+    started_at: float
+    ended_at: float
+    stop_reason: StopReason
+    trajectory: ExecutedTrajectory
+    motion_started_at: float
+    speech_started_at: float | None = None
+    speech: Playback | None = None
+    timelines: tuple[tuple[float, Timeline], ...] = ()
+    events: tuple[RobotEvent, ...] = field(default=(), repr=False)
+
+    @property
+    def speech_events(self) -> tuple[SpeechEvent, ...]:
+        return self.speech.events if self.speech is not None else ()
+
+    @property
+    def words_spoken(self) -> tuple[str, ...]:
+        return tuple(w.text for w in self.speech.clip.words) if self.speech is not None else ()
+
+    @property
+    def start_skew(self) -> float | None:
+        if self.speech_started_at is None:
+            return None
+        return self.speech_started_at - self.motion_started_at
+
+
+@runtime_checkable
+class Robot(Protocol):
+    """A NAO, simulated or real. Angles are radians in ALMotion's joint names."""
+
+    name: str
+
+    def connect(self) -> None: ...
+
+    def close(self) -> None: ...
+
+    def wake(self) -> None:
+        """Stiffen the joints and stand (StandInit)."""
+        ...
+
+    def rest(self) -> None:
+        """A safe resting state with the motors free; autonomous services are given back."""
+        ...
+
+    def go_to_posture(self, name: str, speed: float = 0.5) -> None: ...
+
+    def angles(self, names: Sequence[str] | None = None) -> dict[str, float]:
+        """The current measured angles (every joint when ``names`` is None)."""
+        ...
+
+    def perform(
+        self,
+        timeline: Timeline,
+        speech: Speech | None = None,
+        on_event: EventHandler | None = None,
+    ) -> PerformanceResult:
+        """Verify ``timeline`` (the final safety gate), then start it and the speech from one instant;
+        blocks until both are done or ``stop()`` is called."""
+        ...
+
+    def replace_remaining(self, timeline: Timeline) -> None: ...
+
+    def stop(self) -> None:
+        """End a running performance: silence the speech and bring every joint smoothly to rest."""
+        ...
