@@ -1,0 +1,666 @@
+"""A real NAO V6 through PyPI ``qi``: ALMotion, ALTextToSpeech, ALMemory and ALRobotPosture.
+
+A performance:
+
+1. reads where the robot is (``getAngles(Body, False)``: the commands an interpolation starts from)
+   and passes the timeline through the safety gate; a rejection raises and nothing is sent;
+2. turns ALSpeakingMovement, ALBackgroundMovement and ALBasicAwareness off (they stay off until
+   ``rest()`` or ``close()`` gives them back, so consecutive segments do not flip them);
+3. sends ``say`` with a ``\\mrk=i\\`` before word i, then ``angleInterpolationBezier`` with the gated
+   timeline's explicit Bezier keys, both ``_async=True`` and back to back, so that they leave within
+   a fraction of a millisecond of each other (ALTextToSpeech's own latency on the robot is not
+   documented: calibrate it there);
+4. reads the executed angles every motion cycle with ``getAngles(Body, True)`` (ALMemory's joint keys
+   refresh at 2 Hz on a V6) and reports them as ``MotionProgress``; ``CurrentBookMark`` events become
+   ``SpeechWord``s, ``TextDone`` / ``TextInterrupted`` end the speech.
+
+The speech path is ``resinhr.speech.naoqi``'s (same tags, same bookmark numbering) but not its
+``NaoqiTTS.speak``, which blocks and subscribes per call: here the subscriptions are made once at
+connect, and ``say`` is issued next to the motion call from one instant.
+
+Every event reaches ``on_event`` from the thread that called ``perform`` (qi's callbacks only queue
+them and wake it), so a handler may call ``replace_remaining`` or ``stop`` safely. A lost connection
+is reported as ``ConnectionLost`` and ``perform`` then raises ``RobotConnectionError``.
+
+``stop()`` silences the speech and sends a short verified hold: each joint eases to a stop a little
+ahead in its direction of travel, which NAOqi blends from the current velocity (a new interpolation
+starts from the current position and velocity); ``killAll`` is only the fallback, because it stops
+the motors within one cycle.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import queue
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from resinhr.core.clock import Clock, RealClock
+from resinhr.core.config import ResinConfig, VerifierConfig
+from resinhr.core.errors import ResinError, RobotConnectionError, SpeechError, UnsafeMotionError
+from resinhr.core.speech import Mark, Playback, SpeechClip, SpeechEvent, VoiceSettings, WordTiming
+from resinhr.motion.formats.naoqi_args import to_naoqi_args
+from resinhr.motion.timeline import Timeline, Track
+from resinhr.motion.verifier import VerifyContext
+from resinhr.robot.body import NaoBody, default_body
+from resinhr.robot.protocol import (
+    ConnectionLost,
+    EventHandler,
+    ExecutedTrajectory,
+    MotionProgress,
+    PerformanceResult,
+    RobotEvent,
+    Speech,
+    SpeechWord,
+    StopReason,
+    Utterance,
+)
+from resinhr.robot.safety import SafetyGate
+from resinhr.speech.naoqi import EV_BOOKMARK, EV_DONE, EV_INTERRUPTED, EV_STARTED, render_naoqi_text
+from resinhr.speech.text import MarkRequest, WordSpan, word_index_at, words_of
+
+#: The autonomous abilities that would move the body or the head while we drive it.
+AUTONOMOUS_ABILITIES = ("ALSpeakingMovement", "ALBackgroundMovement", "ALBasicAwareness")
+
+
+@dataclass
+class _Speech:
+    text: str
+    voice: VoiceSettings
+    marks: list[MarkRequest]
+    spans: list[WordSpan]
+    tagged: str
+    user_ids: dict[int, str]
+
+
+@dataclass
+class _Run:
+    """The running performance's state; qi callbacks write it under ``lock``."""
+
+    t0: float
+    speech: _Speech | None
+    said_at: float | None = None
+    lock: threading.Lock = field(default_factory=threading.Lock)
+    inbox: queue.SimpleQueue[RobotEvent] = field(default_factory=queue.SimpleQueue)
+    speech_events: list[SpeechEvent] = field(default_factory=list)
+    word_times: dict[int, float] = field(default_factory=dict)
+    mark_times: dict[str, float] = field(default_factory=dict)
+    started_at: float | None = None
+    done_at: float | None = None
+    interrupted: bool = False
+
+    def speech_event(self, kind: str, now: float, index: int | None = None, name: str = "") -> None:
+        self.speech_events.append(SpeechEvent(kind, now, now - self.t0, index, name))  # type: ignore[arg-type]
+
+    @property
+    def all_marks_seen(self) -> bool:
+        sp = self.speech
+        return sp is None or (len(self.word_times) == len(sp.spans) and len(self.mark_times) == len(sp.user_ids))
+
+
+class NaoqiRobot:
+    """A NAO at ``url`` (``tcp://IP:9559``). ``session`` lets a caller share an open qi session."""
+
+    name = "naoqi"
+
+    def __init__(
+        self,
+        url: str = "tcp://127.0.0.1:9559",
+        *,
+        clock: Clock | None = None,
+        connect_timeout_s: float = 5.0,
+        call_timeout_s: float = 10.0,
+        motion_cycle_s: float = 0.02,
+        gate: SafetyGate | None = None,
+        max_deceleration: float | None = None,
+        speech_grace_s: float = 0.3,
+        speech_timeout_s: float = 60.0,
+        body: NaoBody | None = None,
+        session: Any = None,
+    ) -> None:
+        self.url = url
+        self.clock = clock or RealClock()
+        self.connect_timeout_s = connect_timeout_s
+        self.call_timeout_s = call_timeout_s
+        self.cycle = motion_cycle_s
+        self.gate = gate or SafetyGate(VerifyContext(motion_cycle_s=motion_cycle_s))
+        self.max_deceleration = float(
+            max_deceleration if max_deceleration is not None else VerifierConfig().max_acceleration
+        )
+        # bookmarks and TextDone travel on different qi threads and may overtake each other
+        self.speech_grace_s = speech_grace_s
+        self.speech_timeout_s = speech_timeout_s
+        self.body = body or default_body()
+        self.names = self.body.names
+        self._session = session
+        self._own_session = session is None
+        self._svc: dict[str, Any] = {}
+        self._abilities: dict[str, Any] = {}
+        self._restore: dict[str, bool] = {}
+        self._links: list[tuple[Any, int]] = []
+        self._lost: str | None = None
+        self._closing = False
+        self._run: _Run | None = None
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._perform_lock = threading.Lock()
+        self._motion_lock = threading.Lock()
+        self._future: Any = None
+        self._plan: tuple[float, Timeline, np.ndarray, int] | None = None  # (offset, timeline, key times, segment)
+        self._timelines: list[tuple[float, Timeline]] = []
+
+    @classmethod
+    def from_config(cls, config: ResinConfig, clock: Clock | None = None) -> NaoqiRobot:
+        r = config.robot
+        return cls(
+            r.naoqi_url,
+            clock=clock,
+            connect_timeout_s=r.connect_timeout_s,
+            motion_cycle_s=r.motion_cycle_s,
+            gate=SafetyGate(VerifyContext.from_config(config)),
+            max_deceleration=config.verifier.max_acceleration,
+            speech_timeout_s=config.speech.naoqi_timeout_s,
+            body=default_body(r.speed_safety_factor),
+        )
+
+    # -- connection -------------------------------------------------------------------------------
+
+    def connect(self) -> None:
+        if self._svc:
+            return
+        if self._session is None:
+            try:
+                import qi
+            except ImportError:
+                raise RobotConnectionError("the qi package is missing", "pip install qi (Python 3.11)") from None
+            session = qi.Session()
+            fut = session.connect(self.url, _async=True)
+            fut.wait(max(1, round(self.connect_timeout_s * 1000)))
+            if not fut.isFinished():
+                fut.cancel()
+                raise RobotConnectionError(
+                    f"NAOqi at {self.url} did not answer within {self.connect_timeout_s:g} s",
+                    "check the robot's address, that it is on and on this network",
+                )
+            if fut.hasError():
+                raise RobotConnectionError(
+                    f"cannot reach NAOqi at {self.url}: {fut.error()}", "check the robot's address and that it is on"
+                )
+            self._session = session
+        for name in ("ALMotion", "ALTextToSpeech", "ALMemory", "ALRobotPosture"):
+            self._svc[name] = self._service(name, required=True)
+        for name in AUTONOMOUS_ABILITIES:
+            svc = self._service(name, required=False)
+            if svc is not None:
+                self._abilities[name] = svc
+        self._session.disconnected.connect(self._on_disconnected)
+        memory = self._svc["ALMemory"]
+        for key, fn in (
+            (EV_STARTED, self._on_started),
+            (EV_BOOKMARK, self._on_bookmark),
+            (EV_DONE, self._on_done),
+            (EV_INTERRUPTED, self._on_interrupted),
+        ):
+            sub = self._call(memory, "subscriber", key)
+            self._links.append((sub, sub.signal.connect(fn)))
+
+    def _service(self, name: str, required: bool) -> Any:
+        try:
+            return self._session.service(name, _async=True).value(round(self.call_timeout_s * 1000))
+        except RuntimeError as e:
+            if required:
+                raise RobotConnectionError(f"NAOqi at {self.url} has no {name}: {e}", "is this a NAO?") from None
+            return None
+
+    def close(self) -> None:
+        self._stop.set()
+        with contextlib.suppress(ResinError, RuntimeError):
+            if self._svc and self._lost is None:
+                self._restore_autonomy()
+        for sub, link in self._links:
+            with contextlib.suppress(RuntimeError):
+                sub.signal.disconnect(link)
+        self._links.clear()
+        self._closing = True
+        if self._session is not None and self._own_session:
+            with contextlib.suppress(RuntimeError):
+                self._session.close()
+        self._svc.clear()
+        self._abilities.clear()
+
+    @property
+    def lost(self) -> str | None:
+        """Why the connection was lost, or None while it holds."""
+        return self._lost
+
+    def _on_disconnected(self, reason: Any = "") -> None:
+        if self._closing:
+            return
+        self._lost = str(reason) or "the robot closed the connection"
+        self._wake.set()
+
+    def _alive(self) -> None:
+        if self._lost is not None:
+            raise RobotConnectionError(f"the connection to {self.url} was lost: {self._lost}", "reconnect")
+        if not self._svc:
+            raise RobotConnectionError(f"not connected to {self.url}", "call connect() first")
+
+    def _call(self, svc: Any, method: str, *args: Any, timeout_s: float | None = None) -> Any:
+        timeout = self.call_timeout_s if timeout_s is None else timeout_s
+        try:
+            return getattr(svc, method)(*args, _async=True).value(max(1, round(timeout * 1000)))
+        except RuntimeError as e:
+            if self._lost is not None or (self._session is not None and not self._session.isConnected()):
+                self._lost = self._lost or str(e)
+                raise RobotConnectionError(f"the connection to {self.url} was lost: {e}", "reconnect") from None
+            raise ResinError(f"NAOqi {method} failed: {e}", "check the robot's state") from None
+
+    # -- body -------------------------------------------------------------------------------------
+
+    def wake(self) -> None:
+        self._alive()
+        self._call(self._svc["ALMotion"], "wakeUp", timeout_s=max(self.call_timeout_s, 30.0))
+        self.go_to_posture("StandInit", 0.5)
+
+    def rest(self) -> None:
+        self._alive()
+        self._restore_autonomy()
+        self._call(self._svc["ALMotion"], "rest", timeout_s=max(self.call_timeout_s, 30.0))
+
+    def go_to_posture(self, name: str, speed: float = 0.5) -> None:
+        self._alive()
+        if not 0.0 < speed <= 1.0:
+            raise ResinError(f"posture speed {speed} is outside (0, 1]", "use a fraction such as 0.5")
+        ok = self._call(self._svc["ALRobotPosture"], "goToPosture", name, float(speed), timeout_s=30.0)
+        if not ok:
+            raise ResinError(f"ALRobotPosture could not reach {name!r}", "check the posture name and the robot")
+
+    def angles(self, names: Sequence[str] | None = None, use_sensors: bool = True) -> dict[str, float]:
+        self._alive()
+        names = list(names or self.names)
+        values = self._call(self._svc["ALMotion"], "getAngles", names, bool(use_sensors))
+        return {n: float(a) for n, a in zip(names, values, strict=True)}
+
+    def _disable_autonomy(self) -> None:
+        for name, svc in self._abilities.items():
+            if name in self._restore:
+                continue
+            was = bool(self._call(svc, "isEnabled"))
+            if was:
+                self._call(svc, "setEnabled", False)
+            self._restore[name] = was
+
+    def _restore_autonomy(self) -> None:
+        for name, was in list(self._restore.items()):
+            if was:
+                self._call(self._abilities[name], "setEnabled", True)
+            del self._restore[name]
+
+    # -- performing -------------------------------------------------------------------------------
+
+    def perform(
+        self,
+        timeline: Timeline,
+        speech: Speech | None = None,
+        on_event: EventHandler | None = None,
+    ) -> PerformanceResult:
+        self._alive()
+        if not self._perform_lock.acquire(blocking=False):
+            raise ResinError("a performance is already running", "stop() it or wait for it to end")
+        try:
+            sp = _speech_of(speech)
+            sent = self.gate.check(timeline, self.angles(use_sensors=False))
+            args = to_naoqi_args(sent)
+            self._disable_autonomy()
+            self._stop.clear()
+            self._wake.clear()
+            self._timelines = []
+            motion, tts = self._svc["ALMotion"], self._svc["ALTextToSpeech"]
+            say_future = None
+            t0 = self.clock.now()
+            run = _Run(t0, sp, said_at=t0 if sp is not None else None)
+            self._run = run  # before say: its first events may arrive before say returns
+            try:
+                if sp is not None:
+                    say_future = tts.say(sp.tagged, _async=True)
+                t_motion = self.clock.now()
+                future = motion.angleInterpolationBezier(*args, _async=True)
+            except RuntimeError as e:
+                self._lost = self._lost or str(e)
+                raise RobotConnectionError(f"the connection to {self.url} was lost: {e}", "reconnect") from None
+            with self._motion_lock:
+                self._future = future
+                self._set_plan(0.0, sent, 0)
+            return _Loop(self, run, say_future, t_motion, on_event).run()
+        finally:
+            self._run = None
+            with self._motion_lock:
+                self._future = None
+                self._plan = None
+            self._perform_lock.release()
+
+    def replace_remaining(self, timeline: Timeline) -> None:
+        run = self._run
+        if run is None:
+            raise ResinError("no performance is running", "call replace_remaining while perform() runs")
+        sent = self.gate.check(timeline, self.angles(use_sensors=False))
+        with self._motion_lock:
+            seg = (self._plan[3] + 1) if self._plan else 0
+            offset = self.clock.now() - run.t0
+            self._future = self._send(sent)
+            self._set_plan(offset, sent, seg)
+        self._wake.set()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._wake.set()
+
+    def _send(self, tl: Timeline) -> Any:
+        try:
+            return self._svc["ALMotion"].angleInterpolationBezier(*to_naoqi_args(tl), _async=True)
+        except RuntimeError as e:
+            self._lost = self._lost or str(e)
+            raise RobotConnectionError(f"the connection to {self.url} was lost: {e}", "reconnect") from None
+
+    def _set_plan(self, offset: float, tl: Timeline, segment: int) -> None:
+        keys = np.unique(np.concatenate([t.times for t in tl.tracks])) if tl.tracks else np.zeros(0)
+        self._plan = (offset, tl, keys, segment)
+        self._timelines.append((offset, tl))
+
+    def _hold(self, q: dict[str, float], v: dict[str, float], joints: Sequence[str]) -> Timeline:
+        """Ease each joint to rest within the deceleration limit, a little ahead where it is heading."""
+        a = self.max_deceleration
+        t_stop = max((3.0 * abs(v[j]) / a for j in joints), default=0.0)
+        duration = min(max(0.1, math.ceil(t_stop * 1e4) / 1e4), 1.0)
+        tracks = []
+        for j in joints:
+            lo, hi = self.body.joints[j].min, self.body.joints[j].max
+            target = min(max(q[j] + v[j] * duration / 2.0, lo), hi)
+            tracks.append(Track(j, np.array([duration]), np.array([target])))
+        return Timeline(tuple(tracks), "bezier", None, self.body)
+
+    # -- speech events (qi threads) ----------------------------------------------------------------
+
+    def _on_started(self, value: Any) -> None:
+        run = self._run
+        if run is None or run.said_at is None or not value:
+            return
+        with run.lock:
+            if run.started_at is None:
+                run.started_at = self.clock.now()
+                run.speech_event("started", run.started_at)
+
+    def _on_bookmark(self, value: Any) -> None:
+        run = self._run
+        if run is None or run.speech is None:
+            return
+        try:
+            n = int(value)
+        except (TypeError, ValueError):
+            return
+        now = self.clock.now()
+        sp = run.speech
+        with run.lock:
+            if run.started_at is None:
+                run.started_at = now
+                run.speech_event("started", now)
+            if n in sp.user_ids:
+                name = sp.user_ids[n]
+                if name not in run.mark_times:
+                    run.mark_times[name] = now
+                    run.speech_event("mark", now, None, name)
+            elif 0 <= n < len(sp.spans) and n not in run.word_times:
+                run.word_times[n] = now
+                run.speech_event("word", now, n, sp.spans[n].text)
+                run.inbox.put(SpeechWord(n, sp.spans[n].text, now, now - run.t0))
+        self._wake.set()
+
+    def _on_done(self, value: Any) -> None:
+        self._speech_end(value, interrupted=False)
+
+    def _on_interrupted(self, value: Any) -> None:
+        self._speech_end(value, interrupted=True)
+
+    def _speech_end(self, value: Any, interrupted: bool) -> None:
+        run = self._run
+        if run is None or run.said_at is None or not value:
+            return
+        with run.lock:
+            if run.done_at is None:
+                run.done_at = self.clock.now()
+                run.interrupted = run.interrupted or interrupted
+        self._wake.set()
+
+
+class _Loop:
+    """``perform``'s wait: polls the angles each motion cycle, delivers events, handles stop."""
+
+    def __init__(
+        self, robot: NaoqiRobot, run: _Run, say_future: Any, t_motion: float, on_event: EventHandler | None
+    ) -> None:
+        self.robot = robot
+        self.run_ = run
+        self.say_future = say_future
+        self.t_motion = t_motion
+        self.on_event = on_event
+        self.events: list[RobotEvent] = []
+        self.times: list[float] = []
+        self.angles: list[np.ndarray] = []
+        self.stopping = False
+        self.speech_over_at: float | None = None
+        self.wall0 = _wall()
+
+    def emit(self, ev: RobotEvent) -> None:
+        self.events.append(ev)
+        if self.on_event is not None:
+            self.on_event(ev)
+
+    def drain(self) -> None:
+        inbox = self.run_.inbox
+        while True:
+            try:
+                ev = inbox.get_nowait()
+            except queue.Empty:
+                return
+            self.emit(ev)
+
+    def run(self) -> PerformanceResult:
+        robot = self.robot
+        k = 0
+        next_poll = self.wall0
+        try:
+            while True:
+                self.drain()
+                if robot._lost is not None:
+                    break
+                if robot._stop.is_set() and not self.stopping:
+                    self.begin_stop()
+                if _wall() >= next_poll - 1e-4:
+                    self.poll(k)
+                    k += 1
+                    # a late poll is not made up for: the next one keeps the cycle grid
+                    next_poll = self.wall0 + k * robot.cycle
+                    if next_poll < _wall():
+                        k = math.ceil((_wall() - self.wall0) / robot.cycle)
+                        next_poll = self.wall0 + k * robot.cycle
+                if self.motion_done() and self.speech_done():
+                    break
+                robot._wake.wait(max(0.0, next_poll - _wall()))
+                robot._wake.clear()
+        except RobotConnectionError as e:
+            robot._lost = robot._lost or e.message
+        if robot._lost is not None:
+            return self.lost()
+        self.drain()
+        return self.result("stopped" if self.stopping else "completed")
+
+    def poll(self, k: int) -> None:
+        robot = self.robot
+        values = robot._call(robot._svc["ALMotion"], "getAngles", list(robot.names), True)
+        t = robot.clock.now()
+        q = np.array([float(a) for a in values])
+        self.times.append(t)
+        self.angles.append(q)
+        with robot._motion_lock:
+            plan = robot._plan
+        offset = t - self.run_.t0
+        keyframe, segment = 0, 0
+        if plan is not None:
+            keyframe = int(np.searchsorted(plan[2], offset - plan[0], side="right"))
+            segment = plan[3]
+        self.emit(MotionProgress(t, offset, k, keyframe, segment, dict(zip(robot.names, q.tolist(), strict=True))))
+
+    def motion_done(self) -> bool:
+        with self.robot._motion_lock:
+            fut, plan = self.robot._future, self.robot._plan
+        if fut is None or not fut.isFinished():
+            if plan is not None and _wall() - self.wall0 > plan[0] + plan[1].duration + self.robot.call_timeout_s:
+                raise ResinError(
+                    f"ALMotion did not finish a {plan[1].duration:.1f} s motion in time", "check the robot"
+                )
+            return False
+        if fut.hasError() and not self.stopping:
+            if self.robot._lost is not None:
+                return True
+            raise ResinError(f"ALMotion refused the motion: {fut.error()}", "check the timeline")
+        return True
+
+    def speech_done(self) -> bool:
+        run = self.run_
+        if run.speech is None:
+            return True
+        with run.lock:
+            ended = run.done_at is not None
+            if not ended and self.say_future is not None and self.say_future.isFinished():
+                if self.say_future.hasError() and run.said_at is not None:
+                    raise SpeechError(f"NAOqi refused to speak: {self.say_future.error()}", "check the text")
+                ended = True
+            if not ended:
+                if _wall() - self.wall0 > self.robot.speech_timeout_s:
+                    raise SpeechError(
+                        f"NAOqi did not report TextDone within {self.robot.speech_timeout_s:.0f} s",
+                        "check the robot, or raise speech.naoqi_timeout_s",
+                    )
+                return False
+            if run.all_marks_seen or run.interrupted or self.stopping:
+                return True
+        if self.speech_over_at is None:
+            self.speech_over_at = _wall()
+        return _wall() - self.speech_over_at >= self.robot.speech_grace_s
+
+    def begin_stop(self) -> None:
+        robot = self.robot
+        self.stopping = True
+        if self.run_.speech is not None:
+            with contextlib.suppress(ResinError):
+                robot._call(robot._svc["ALTextToSpeech"], "stopAll")
+        with robot._motion_lock:
+            plan = robot._plan
+        joints = list(plan[1].names) if plan is not None else []
+        if not joints:
+            return
+        now_q = robot.angles(use_sensors=False)
+        v = {j: 0.0 for j in joints}
+        if len(self.angles) >= 2 and self.times[-1] > self.times[-2]:
+            rate = (self.angles[-1] - self.angles[-2]) / (self.times[-1] - self.times[-2])
+            idx = robot.body.index
+            v = {j: float(rate[idx[j]]) for j in joints}
+        try:
+            sent = robot.gate.check(robot._hold(now_q, v, joints), now_q)
+        except UnsafeMotionError:
+            robot._call(robot._svc["ALMotion"], "killAll")
+            return
+        with robot._motion_lock:
+            seg = plan[3] + 1 if plan is not None else 0
+            robot._future = robot._send(sent)
+            robot._set_plan(robot.clock.now() - self.run_.t0, sent, seg)
+
+    def lost(self) -> PerformanceResult:
+        robot = self.robot
+        ev = ConnectionLost(robot.clock.now(), robot._lost or "unknown")
+        self.drain()
+        self.emit(ev)
+        raise RobotConnectionError(
+            f"the connection to {robot.url} was lost during the performance: {ev.reason}",
+            "check the robot and the network, then reconnect",
+        )
+
+    def result(self, reason: StopReason) -> PerformanceResult:
+        robot, run = self.robot, self.run_
+        end = robot.clock.now()
+        playback = None
+        if run.speech is not None:
+            with run.lock:
+                started = run.started_at if run.started_at is not None else (run.said_at or run.t0)
+                done = max([run.done_at or end, *run.word_times.values(), *run.mark_times.values()])
+                interrupted = run.interrupted or self.stopping
+                run.speech_event("interrupted" if interrupted else "done", done)
+                playback = Playback(
+                    _spoken_clip(run, started, done), tuple(run.speech_events), started, done, interrupted
+                )
+        n = len(robot.names)
+        return PerformanceResult(
+            started_at=run.t0,
+            ended_at=end,
+            stop_reason=reason,
+            trajectory=ExecutedTrajectory(
+                np.array(self.times),
+                robot.names,
+                np.array(self.angles).reshape(-1, n),
+                run.t0,
+            ),
+            motion_started_at=self.t_motion,
+            speech_started_at=run.said_at,
+            speech=playback,
+            timelines=tuple(robot._timelines),
+            events=tuple(self.events),
+        )
+
+
+def _wall() -> float:
+    return time.monotonic()
+
+
+def _speech_of(speech: Speech | None) -> _Speech | None:
+    if speech is None:
+        return None
+    if isinstance(speech, SpeechClip):
+        text, voice, marks = speech.text, speech.voice, [MarkRequest(m.name, m.char_pos) for m in speech.marks]
+    elif isinstance(speech, Utterance):
+        text, voice, marks = speech.text, speech.voice or VoiceSettings(), list(speech.marks)
+    else:
+        raise ResinError(f"cannot speak a {type(speech).__name__}", "give an Utterance or a SpeechClip")
+    tagged, user_ids = render_naoqi_text(text, voice, marks)
+    return _Speech(text, voice, marks, words_of(text), tagged, user_ids)
+
+
+def _spoken_clip(run: _Run, started: float, done: float) -> SpeechClip:
+    sp = run.speech
+    assert sp is not None
+    reached = sorted(run.word_times)
+    words = []
+    for j, i in enumerate(reached):
+        start = run.word_times[i] - started
+        end = (run.word_times[reached[j + 1]] if j + 1 < len(reached) else done) - started
+        w = sp.spans[i]
+        words.append(WordTiming(w.index, w.text, start, max(start, end), w.start, w.end))
+    marks = [
+        Mark(mk.name, run.mark_times[mk.name] - started, mk.pos, word_index_at(sp.spans, mk.pos))
+        for mk in sorted(sp.marks, key=lambda m: m.pos)
+        if mk.name in run.mark_times
+    ]
+    return SpeechClip(
+        text=sp.text,
+        voice=sp.voice,
+        duration=done - started,
+        words=tuple(words),
+        marks=tuple(marks),
+        source="spoken",
+        backend="naoqi ALTextToSpeech",
+    )
