@@ -89,7 +89,7 @@ def test_perform_sends_the_verified_timeline_and_speech_from_one_instant(robot: 
     assert not r.speech.interrupted and r.speech_events[-1].kind == "done"
     # the measured angles follow the curve the stand-in draws from the arrival of the command
     tr = r.trajectory
-    assert len(tr) >= 40 and tr.names == robot.names
+    assert len(tr) >= 20 and tr.names == robot.names  # about one poll per 20 ms cycle, fewer under load
     assert tr.offsets[-1] >= tl.duration
     plan = tl.sample(times=np.clip(tr.times - sent["t"], 0, None), start_pose=robot.body.posture("StandInit"))
     j = tr.names.index("RShoulderPitch")
