@@ -96,10 +96,44 @@ class SpeechConfig(_Section):
     play_audio: bool = Field(False, description="play espeak-ng speech on the speakers (sounddevice)")
 
 
+class TimingConfig(_Section):
+    """Alignment (T = β·T̂, phase weights, primitives) and the run-time SyncMonitor."""
+
+    beta_arousal: float = Field(
+        -0.06, le=0.0, description="β change per 10 units of arousal (≤ 0: aroused speech, crisper gestures)"
+    )
+    beta_rate: float = Field(-0.2, le=0.0, description="β change per unit of speech rate above 1 (≤ 0)")
+    beta_min: float = Field(0.9, ge=0.5, le=1.0, description="lower bound of β")
+    beta_max: float = Field(1.1, ge=1.0, le=2.0, description="upper bound of β")
+    primitive: Literal["minimum_jerk", "cubic", "bezier"] = Field(
+        "minimum_jerk", description="trajectory primitive between keyframes"
+    )
+    subdivisions: int = Field(3, ge=1, le=8, description="Bezier pieces per key interval for minimum_jerk")
+    preparation_syllables: float = Field(2.0, gt=0.0, description="speech a preparation phase covers")
+    stroke_syllables: float = Field(1.0, gt=0.0, description="speech a stroke covers before its apex")
+    retraction_syllables: float = Field(2.5, gt=0.0, description="speech a retraction phase covers")
+    min_amplitude: float = Field(
+        0.4, gt=0.0, le=1.0, description="smallest share of a gesture's excursion kept when speech leaves no time"
+    )
+    min_hold_s: float = Field(0.06, ge=0.0, description="shortest post-stroke hold kept when gestures crowd")
+    epsilon_s: float = Field(0.04, gt=0.0, description="e_sync above which the monitor degrades (ε)")
+    epsilon_large_s: float = Field(
+        0.3, gt=0.0, description="drift above which remaining motion is simplified instead of resynchronized"
+    )
+    silence_timeout_s: float = Field(0.6, gt=0.0, description="no speech event this long past due: speech stalled")
+    clock_jump_s: float = Field(0.1, gt=0.0, description="clock/robot disagreement read as a clock jump")
+    switch_velocity: float = Field(
+        0.4, gt=0.0, description="rad/s a joint may move at the instant a new timeline takes over"
+    )
+    simplify_amplitude: float = Field(0.5, gt=0.0, le=1.0, description="share of each stroke's excursion kept")
+    min_rest_s: float = Field(0.6, gt=0.0, description="shortest return to rest")
+
+
 class ResinConfig(_Section):
     robot: RobotConfig = RobotConfig()
     verifier: VerifierConfig = VerifierConfig()
     speech: SpeechConfig = SpeechConfig()
+    timing: TimingConfig = TimingConfig()
 
 
 def default_config_path() -> Path:

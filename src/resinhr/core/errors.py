@@ -46,3 +46,7 @@ class MotionFormatError(ResinError):
 
 class SpeechError(ResinError):
     """Speech cannot be produced: empty or unusable text, a TTS engine or a robot that fails."""
+
+
+class TimingError(ResinError):
+    """Gestures cannot be aligned to speech: a bad gesture plan, an anchor word that is not spoken."""

@@ -1,0 +1,569 @@
+"""Duration-aware alignment: a gesture plan and a speech clip in, a feasible Timeline out.
+
+The paper's three steps, as resinhr computes them:
+
+1. T = β·T̂ with T̂ the clip's duration (predicted or synthesized) and β from ``rhythm.beta``.
+2. Each key interval i covers part of the speech: a preparation the ``preparation_syllables``
+   before its stroke, a stroke the ``stroke_syllables`` before its apex, a hold the rest of the
+   anchor word, a retraction the ``retraction_syllables`` after the hold (or, for the segment's
+   last gesture, before the speech ends). With Sᵢ the time the speech takes to say those syllables
+   there (``anchors.SpeechAxis``), αᵢ = Sᵢ / T̂ and the interval lasts T·αᵢ = β·Sᵢ. Rests between
+   gestures take the remainder, so the reported α (interval / segment duration) sum to 1.
+   Anchored keys are pinned to the speech — each stroke apex on its word's onset, the last key on
+   the speech end — and the other keys are laid out from them: preparation backwards from the
+   stroke, hold and retraction forwards from it. β therefore tightens or loosens every gesture
+   around its stroke without moving strokes off their words.
+3. Keys are joined by smooth primitives (``primitives``); a phase too short for the joints' speed,
+   acceleration or jerk limits is stretched (away from its anchor) and the stretch is recorded; the
+   Timeline is verified from the segment's start pose and only returned when it passes.
+
+When gestures crowd, a gesture's retraction is dropped and it flows into the next preparation
+(co-articulation); a stroke that cannot be prepared in time lands late, and that is recorded too.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from itertools import pairwise
+from typing import Any, Literal
+
+import numpy as np
+
+from resinhr.core.config import TimingConfig
+from resinhr.core.errors import TimingError
+from resinhr.core.speech import SpeechClip
+from resinhr.core.violations import Violation, ViolationKind
+from resinhr.motion.keys import TIME_DECIMALS, TIME_RESOLUTION
+from resinhr.motion.timeline import Timeline
+from resinhr.motion.verifier import VerifyContext, verify
+from resinhr.timing.anchors import SpeechAxis, resolve_anchor, syllables
+from resinhr.timing.plan import SegmentGestures, validate
+from resinhr.timing.primitives import peak_coefficients, synthesize
+from resinhr.timing.rhythm import beta as beta_for
+
+KeyRole = Literal["preparation", "stroke", "hold", "retraction", "rest", "wait"]
+_TIMING_KINDS = {ViolationKind.SPEED, ViolationKind.ACCELERATION, ViolationKind.JERK}
+_EXPONENT = {ViolationKind.SPEED: 1.0, ViolationKind.ACCELERATION: 2.0, ViolationKind.JERK: 3.0}
+
+
+@dataclass(frozen=True)
+class ScheduledKey:
+    """One keyframe of the aligned segment: when, which pose, and what it is for."""
+
+    time: float
+    pose: dict[str, float]
+    role: KeyRole
+    gesture: int | None
+    stop: bool
+    move: tuple[int, str, int] | None = None  # the interval that ends here, for stretches
+
+
+@dataclass(frozen=True)
+class Anchor:
+    """A motion instant tied to a speech instant: a stroke apex to its word's onset, or the
+    segment's last key to the speech end. Times are seconds from the segment start."""
+
+    kind: Literal["stroke", "segment_end"]
+    key: int
+    motion_time: float
+    speech_time: float
+    gesture: int | None = None
+    word: int | None = None
+    word_text: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "kind": self.kind,
+            "key": self.key,
+            "motion_time": round(self.motion_time, 4),
+            "speech_time": round(self.speech_time, 4),
+            "gesture": self.gesture,
+            "word": self.word,
+            "word_text": self.word_text,
+        }
+
+
+@dataclass(frozen=True)
+class Stretch:
+    """A phase made longer than the speech gave it (limits), or shorter (crowding), or an anchor
+    that could not be kept (``anchor_shift_s`` > 0: landed that much late)."""
+
+    gesture: int | None
+    phase: str
+    reason: str
+    before_s: float
+    after_s: float
+    anchor_shift_s: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "gesture": self.gesture,
+            "phase": self.phase,
+            "reason": self.reason,
+            "before_s": round(self.before_s, 4),
+            "after_s": round(self.after_s, 4),
+            "anchor_shift_s": round(self.anchor_shift_s, 4),
+        }
+
+
+@dataclass(frozen=True)
+class AlignedSegment:
+    timeline: Timeline
+    keys: tuple[ScheduledKey, ...]
+    anchors: tuple[Anchor, ...]
+    beta: float
+    predicted_duration: float
+    gesture_time: float
+    weights: tuple[float, ...]
+    stretches: tuple[Stretch, ...]
+    clip_source: str
+    start_pose: dict[str, float]
+    rest_pose: dict[str, float]
+    joints: tuple[str, ...]
+    plan: SegmentGestures = field(repr=False)
+    clip: SpeechClip = field(repr=False)
+    arousal: float = 0.0
+    config: TimingConfig = field(default_factory=TimingConfig, repr=False)
+    context: VerifyContext = field(default_factory=VerifyContext, repr=False)
+    elapsed_ms: float = 0.0
+
+    def realign(self, clip: SpeechClip) -> AlignedSegment:
+        """The same plan aligned again on other speech times (the actual clip once it is known)."""
+        return align(self.plan, clip, self.arousal, self.config, self.context, self.start_pose)
+
+    def to_dict(self) -> dict[str, Any]:
+        names, times, keys = self.timeline.to_naoqi("bezier")
+        return {
+            "beta": round(self.beta, 4),
+            "predicted_duration": round(self.predicted_duration, 4),
+            "gesture_time": round(self.gesture_time, 4),
+            "clip_source": self.clip_source,
+            "weights": [round(a, 6) for a in self.weights],
+            "anchors": [a.to_dict() for a in self.anchors],
+            "stretches": [s.to_dict() for s in self.stretches],
+            "keys": [
+                {"time": round(k.time, 4), "role": k.role, "gesture": k.gesture, "stop": k.stop} for k in self.keys
+            ],
+            "motion": {"names": names, "times": times, "keys": keys, "start_pose": self.start_pose},
+            "elapsed_ms": round(self.elapsed_ms, 3),
+        }
+
+
+@dataclass
+class _Move:
+    """A key interval: reach ``pose`` (this gesture's poses carried over the segment's joints)."""
+
+    gesture: int
+    part: str  # "pre", "post" or "ret"
+    index: int
+    role: KeyRole
+    pose: dict[str, float]
+    desired: float
+    stop: bool
+
+    @property
+    def id(self) -> tuple[int, str, int]:
+        return (self.gesture, self.part, self.index)
+
+
+def _round(t: float) -> float:
+    return round(t, TIME_DECIMALS)
+
+
+class _Aligner:
+    def __init__(
+        self,
+        plan: SegmentGestures,
+        clip: SpeechClip,
+        arousal: float,
+        config: TimingConfig,
+        context: VerifyContext,
+        start_pose: Mapping[str, float] | None,
+    ) -> None:
+        body = context.body
+        validate(plan, body.names)
+        self.plan, self.clip, self.cfg, self.ctx = plan, clip, config, context
+        self.body = body
+        self.axis = SpeechAxis.from_clip(clip)
+        self.D = float(clip.duration)
+        if not self.D > 0:
+            raise TimingError("the speech clip has no duration", "synthesize or predict the clip first")
+        self.beta = beta_for(arousal, clip.voice.rate, config)
+        used = set(plan.joints)
+        self.joints = tuple(j for j in body.names if j in used)
+        full = body.posture("StandInit")
+        if context.previous_pose:
+            full.update(context.previous_pose)
+        if start_pose:
+            full.update(start_pose)
+        self.start = {j: float(full[j]) for j in self.joints}
+        rest = dict(self.start)
+        if plan.rest_pose:
+            rest.update({j: float(a) for j, a in plan.rest_pose.items() if j in rest})
+        self.rest = rest
+        self.vmax = body.max_velocity[[body.index[j] for j in self.joints]]
+        self._inv_v = {j: 1.0 / float(v) for j, v in zip(self.joints, self.vmax, strict=True)}
+        self._inv_a = 1.0 / context.config.max_acceleration
+        self._inv_j = 1.0 / context.config.max_jerk
+        self._peaks = peak_coefficients(config.primitive, config.subdivisions)
+        self.words = [resolve_anchor(clip.words, g.anchor) for g in plan.gestures]
+        onsets = [clip.words[w].start for w in self.words]
+        if any(b <= a for a, b in pairwise(onsets)):
+            raise TimingError(
+                f"gesture anchors are not in speaking order (onsets {[round(o, 3) for o in onsets]})",
+                "order gestures by the words they accompany, one gesture per word",
+            )
+        self.onsets = onsets
+        self.extra_min: dict[tuple[int, str, int], float] = {}
+        self.stretches: list[Stretch] = []
+
+    # -- durations from the speech ------------------------------------------------------------------
+
+    def _phase_syllables(self, g: int, kind: str) -> float:
+        ph = self.plan.gestures[g].phase(kind)  # type: ignore[arg-type]
+        if ph is not None and ph.syllables is not None:
+            return ph.syllables
+        return {
+            "preparation": self.cfg.preparation_syllables,
+            "stroke": self.cfg.stroke_syllables,
+            "retraction": self.cfg.retraction_syllables,
+        }.get(kind, 1.0)
+
+    def _moves(self, g: int) -> tuple[list[_Move], list[_Move], list[_Move]]:
+        """Pre-apex, post-apex (hold) and retraction moves of gesture g with speech-derived durations."""
+        gest = self.plan.gestures[g]
+        poses = gest.poses
+        s = gest.stroke_index()
+        o = self.onsets[g]
+        ax, b = self.axis, self.beta
+        pre_kinds = [k for k, _ in poses[: s + 1]]
+        s_stroke = ax.span_before(o, self._phase_syllables(g, "stroke"))
+        s_prep = ax.span_before(o - s_stroke, self._phase_syllables(g, "preparation"))
+        n_prep = pre_kinds.count("preparation")
+        n_stroke = pre_kinds.count("stroke") + pre_kinds.count("hold")
+        if n_prep == 0:  # the stroke phase does its own preparing
+            s_stroke, n_stroke = s_stroke + s_prep, max(n_stroke, 1)
+        word = self.clip.words[self.words[g]]
+        s_hold = ax.span_after(o, syllables(word.text))
+        post_poses = [(k, p) for k, p in poses[s + 1 :] if k != "retraction"]
+        ret_poses = [p for k, p in poses[s + 1 :] if k == "retraction"]
+        pre: list[_Move] = []
+        for i, (kind, p) in enumerate(poses[: s + 1]):
+            share = s_prep / max(n_prep, 1) if kind == "preparation" else s_stroke / n_stroke
+            role: KeyRole = "stroke" if i == s else kind  # type: ignore[assignment]
+            pre.append(_Move(g, "pre", i, role, dict(p), b * share, i == s))
+        post: list[_Move] = []
+        n_post = max(len(post_poses), 1)
+        for i, (_kind, p) in enumerate(post_poses):
+            post.append(_Move(g, "post", i, "hold", dict(p), b * s_hold / n_post, True))
+        if not post_poses:  # hold the apex through the rest of the word
+            post.append(_Move(g, "post", 0, "hold", {}, b * s_hold, True))
+        last = g == len(self.plan.gestures) - 1
+        ret: list[_Move] = [_Move(g, "ret", i, "retraction", dict(p), 0.0, False) for i, p in enumerate(ret_poses)]
+        if last:
+            ret.append(_Move(g, "ret", len(ret_poses), "rest", dict(self.rest), 0.0, True))
+        if ret:
+            n_ret = self._phase_syllables(g, "retraction")
+            span = ax.span_before(self.D, n_ret) if last else ax.span_after(o + s_hold * b, n_ret)
+            for m in ret:
+                m.desired = b * span / len(ret)
+            ret[-1].stop = True
+        return pre, post, ret
+
+    # -- layout ---------------------------------------------------------------------------------------
+
+    def _minimum(self, frm: dict[str, float], m: _Move) -> float:
+        # plain floats: this runs for every move of every layout try, on a dozen joints
+        cv, ca, cj = self._peaks
+        need = 0.0
+        for j, a in m.pose.items():
+            d = abs(a - frm[j])
+            if d > 1e-9:
+                need = max(
+                    need, cv * d * self._inv_v[j], math.sqrt(ca * d * self._inv_a), math.cbrt(cj * d * self._inv_j)
+                )
+        return max(need * 1.02, self.extra_min.get(m.id, 0.0))
+
+    def _durations(
+        self, moves: list[_Move], frm: dict[str, float]
+    ) -> tuple[list[float], list[float], dict[str, float]]:
+        """Each move's duration (desired, or its minimum when that is longer), the minimums, and the
+        pose reached at the end."""
+        out, mins = [], []
+        pose = dict(frm)
+        for m in moves:
+            lo = self._minimum(pose, m)
+            mins.append(lo)
+            out.append(max(m.desired, lo))
+            pose.update(m.pose)
+        return out, mins, pose
+
+    @staticmethod
+    def _scaled(moves: list[_Move], base: dict[str, float], k: float) -> list[_Move]:
+        """The moves with every excursion from ``base`` scaled by k (the final rest pose kept)."""
+        if k >= 1.0:
+            return moves
+        return [
+            m if m.role == "rest" else replace(m, pose={j: base[j] + k * (a - base[j]) for j, a in m.pose.items()})
+            for m in moves
+        ]
+
+    @staticmethod
+    def _fit(durs: list[float], mins: list[float], room: float) -> list[float]:
+        """Durations squeezed into ``room`` by taking the same share of each one's slack above its
+        minimum; minimums are kept even when they do not fit."""
+        durs = [max(d, lo) for d, lo in zip(durs, mins, strict=True)]
+        total = sum(durs)
+        if total <= room + 1e-9:
+            return durs
+        slack = total - sum(mins)
+        lam = max(0.0, (room - sum(mins)) / slack) if slack > 1e-12 else 0.0
+        return [lo + (d - lo) * lam for d, lo in zip(durs, mins, strict=True)]
+
+    def layout(self) -> list[ScheduledKey]:
+        keys: list[ScheduledKey] = []
+        pose = dict(self.start)
+        cursor = 0.0
+        n = len(self.plan.gestures)
+        self.stretches = []
+        all_moves = [self._moves(g) for g in range(n)]
+        hold_min = self.cfg.min_hold_s
+
+        def emit(t: float, p: dict[str, float], role: KeyRole, g: int | None, stop: bool, move=None) -> None:
+            t = _round(t)
+            if keys and t - keys[-1].time < TIME_RESOLUTION / 2:
+                t = _round(keys[-1].time + TIME_RESOLUTION)
+            keys.append(ScheduledKey(t, dict(p), role, g, stop, move))
+
+        def place(moves: list[_Move], durs: list[float], t0: float, p: dict[str, float]) -> dict[str, float]:
+            t = t0
+            for m, d in zip(moves, durs, strict=True):
+                t += d
+                p = {**p, **m.pose}
+                emit(t, p, m.role, m.gesture, m.stop, m.id)
+            return p
+
+        def note(g: int, phase: str, reason: str, before: float, after: float, shift: float = 0.0) -> None:
+            if abs(after - before) > 1e-4 or shift > 1e-4:
+                self.stretches.append(Stretch(g, phase, reason, before, after, shift))
+
+        for g in range(n):
+            pre0, post0, ret0 = all_moves[g]
+            last = g == n - 1
+            o = self.onsets[g]
+            room_pre = o - cursor
+            if last and len(ret0) > 1 and not self._fits(pose, pre0, post0, ret0, 1.0, room_pre, o, hold_min):
+                # little speech left: skip the intermediate retraction poses, go straight to rest
+                note(g, "retraction", "intermediate poses dropped to end with the speech", len(ret0), 1)
+                ret0 = [replace(ret0[-1], desired=sum(m.desired for m in ret0))]
+            k = 1.0
+            if not self._fits(pose, pre0, post0, ret0, 1.0, room_pre, o, hold_min if last else None):
+                lo, hi = self.cfg.min_amplitude, 1.0
+                for _ in range(5):
+                    mid = 0.5 * (lo + hi)
+                    if self._fits(pose, pre0, post0, ret0, mid, room_pre, o, hold_min if last else None):
+                        lo = mid
+                    else:
+                        hi = mid
+                k = lo
+                note(g, "stroke", f"excursion reduced to {k:.0%} to fit the speech", 1.0, k)
+            base = dict(pose)
+            pre = self._scaled(pre0, base, k)
+            post = self._scaled(post0, base, k)
+            ret = self._scaled(ret0, base, k)
+            d_pre, min_pre, _ = self._durations(pre, pose)
+            for m, d in zip(pre, d_pre, strict=True):
+                note(g, m.role, "speed, acceleration or jerk limit", m.desired, max(m.desired, d))
+            fitted = self._fit(d_pre, min_pre, room_pre)
+            if sum(fitted) < sum(d_pre) - 1e-4:
+                note(g, "preparation", "compressed: the previous motion leaves little time", sum(d_pre), sum(fitted))
+            d_pre = fitted
+            need = sum(d_pre)
+            apex = max(o, cursor + need)
+            note(g, "stroke", "no time to prepare before the anchor", need, need, apex - o)
+            start = apex - need
+            if start - cursor >= 0.005:
+                emit(start, pose, "wait", g, True)
+            pose = place(pre, d_pre, start, pose)
+            apex = keys[-1].time
+            d_post, min_post, hold_pose = self._durations(post, pose)
+            d_ret, min_ret, _ = self._durations(ret, hold_pose) if ret else ([], [], hold_pose)
+            if last:
+                room = self.D - apex
+                mins = [*min_post[:-1], min_post[-1] + hold_min, *min_ret]
+                durs = [max(d, lo) for d, lo in zip([*d_post, *d_ret], mins, strict=True)]
+                both = self._fit(durs, mins, room)
+                d_post2, d_ret2 = both[: len(d_post)], both[len(d_post) :]
+                note(g, "hold", "shortened to end with the speech", sum(d_post), sum(d_post2))
+                note(g, "retraction", "compressed to end with the speech", sum(d_ret), sum(d_ret2))
+                d_post, d_ret = d_post2, d_ret2
+                ret_start = self.D - sum(d_ret)
+                hold_end = apex + sum(d_post)
+                if 0.0 < ret_start - hold_end < 0.005:  # too short for a key of its own: the hold absorbs it
+                    d_post[-1] += ret_start - hold_end
+                pose = place(post, d_post, apex, pose)
+                hold_end = keys[-1].time
+                if ret_start - hold_end >= 0.005:
+                    emit(ret_start, pose, "wait", g, True)
+                else:
+                    ret_start = hold_end
+                pose = place(ret, d_ret, ret_start, pose)
+                note(g, "retraction", "limits end the motion after the speech", 0.0, 0.0, keys[-1].time - self.D)
+                cursor = keys[-1].time
+                continue
+            # the next gesture's preparation, assuming it starts from this gesture's end
+            nxt_pre = all_moves[g + 1][0]
+            after_ret = {**hold_pose, **{j: a for m in ret for j, a in m.pose.items()}}
+            d_next, _, _ = self._durations(nxt_pre, after_ret)
+            next_start = self.onsets[g + 1] - sum(d_next)
+            hold_end = apex + sum(d_post)
+            if ret and hold_end + sum(d_ret) <= next_start:
+                pose = place(post, d_post, apex, pose)
+                pose = place(ret, d_ret, keys[-1].time, pose)
+            else:
+                if ret:
+                    note(g, "retraction", "dropped: flows into the next gesture", sum(d_ret), 0.0)
+                d_next, min_next, _ = self._durations(nxt_pre, hold_pose)
+                room = self.onsets[g + 1] - sum(min_next) - apex
+                full = sum(d_post)
+                if room < full:
+                    mins = [*min_post[:-1], min_post[-1] + hold_min]
+                    d_post = self._fit(d_post, mins, max(room, sum(mins)))
+                    note(g, "hold", "shortened: the next gesture follows", full, sum(d_post))
+                pose = place(post, d_post, apex, pose)
+            cursor = keys[-1].time
+        if keys[-1].time < self.D - 1e-4:  # a retraction that finished early waits for the speech to end
+            emit(self.D, pose, "rest", n - 1, True)
+        return keys
+
+    def _fits(
+        self,
+        pose: dict[str, float],
+        pre: list[_Move],
+        post: list[_Move],
+        ret: list[_Move],
+        k: float,
+        room_pre: float,
+        onset: float,
+        hold_min: float | None,
+    ) -> bool:
+        """Whether gesture moves scaled by k can reach the apex in ``room_pre`` and, for the last
+        gesture (``hold_min`` given), hold and retract before the speech ends."""
+        base = dict(pose)
+        _, min_pre, apex_pose = self._durations(self._scaled(pre, base, k), pose)
+        if sum(min_pre) > room_pre + 1e-9:
+            return False
+        if hold_min is None:
+            return True
+        _, min_post, hold_pose = self._durations(self._scaled(post, base, k), apex_pose)
+        _, min_ret, _ = self._durations(self._scaled(ret, base, k), hold_pose)
+        return sum(min_post) + hold_min + sum(min_ret) <= self.D - onset + 1e-9
+
+    # -- synthesis and verification ---------------------------------------------------------------------
+
+    def timeline(self, keys: list[ScheduledKey]) -> Timeline:
+        times = [k.time for k in keys]
+        angles = np.array([[k.pose[j] for j in self.joints] for k in keys])
+        start = [self.start[j] for j in self.joints]
+        tracks = synthesize(
+            self.joints, times, start, angles, [k.stop for k in keys], self.cfg.primitive, self.cfg.subdivisions
+        )
+        return Timeline(tracks, "bezier", dict(self.start), self.body)
+
+    def run(self, check: bool = True) -> tuple[Timeline, list[ScheduledKey]]:
+        ctx = self.ctx.with_previous({**(self.ctx.previous_pose or {}), **self.start})
+        for _ in range(6):
+            keys = self.layout()
+            tl = self.timeline(keys)
+            if not check:
+                return tl, keys
+            problems = verify(tl, ctx)
+            if not problems:
+                return tl, keys
+            if any(v.kind not in _TIMING_KINDS for v in problems):
+                raise TimingError(
+                    f"the aligned gestures are infeasible: {problems[0].message}",
+                    "verify (and repair) the gesture poses before aligning them",
+                )
+            self._stretch_for(problems, keys)
+        raise TimingError(
+            f"the aligned gestures stay infeasible after stretching: {problems[0].message}",
+            "give the gestures smaller excursions or more speech",
+        )
+
+    def _stretch_for(self, problems: list[Violation], keys: list[ScheduledKey]) -> None:
+        times = np.array([0.0] + [k.time for k in keys])
+        for v in problems:
+            t = v.time if v.time is not None else 0.0
+            i = int(np.clip(np.searchsorted(times, t, side="left"), 1, len(keys)))
+            k = keys[i - 1]
+            if k.move is None:
+                continue
+            ratio = (v.value or 1.0) / (v.limit or 1.0)
+            cur = times[i] - times[i - 1]
+            need = cur * max(ratio, 1.0) ** (1.0 / _EXPONENT[v.kind]) * 1.05
+            self.extra_min[k.move] = max(self.extra_min.get(k.move, 0.0), need)
+
+
+def align(
+    plan: SegmentGestures,
+    clip: SpeechClip,
+    arousal: float = 0.0,
+    config: TimingConfig | None = None,
+    context: VerifyContext | None = None,
+    start_pose: Mapping[str, float] | None = None,
+    check: bool = True,
+) -> AlignedSegment:
+    """Align a segment's gestures to its speech (predicted or synthesized clip) and synthesize the
+    motion. ``start_pose`` (else ``context.previous_pose``, else StandInit) is where it begins.
+
+    With ``check`` (the default) the Timeline is verified, stretched where the verifier finds a
+    speed, acceleration or jerk problem, and returned only once it passes; other violations (a pose
+    out of range, a collision) are the plan's and raise TimingError. ``check=False`` skips the
+    verifier (for a caller that verifies anyway): phases still respect the analytic limits of
+    rest-to-rest moves, but nothing is guaranteed."""
+    t0 = _time.perf_counter()
+    cfg = config or TimingConfig()
+    ctx = context or VerifyContext()
+    al = _Aligner(plan, clip, arousal, cfg, ctx, start_pose)
+    tl, keys = al.run(check)
+    end = keys[-1].time
+    anchors = [
+        Anchor(
+            "stroke",
+            i,
+            k.time,
+            al.onsets[k.gesture],
+            k.gesture,
+            al.words[k.gesture],
+            clip.words[al.words[k.gesture]].text,
+        )
+        for i, k in enumerate(keys)
+        if k.role == "stroke" and k.gesture is not None
+    ]
+    anchors.append(Anchor("segment_end", len(keys) - 1, end, al.D))
+    bounds = np.concatenate([[0.0], [k.time for k in keys]])
+    weights = tuple(float(w) for w in np.diff(bounds) / end)
+    return AlignedSegment(
+        timeline=tl,
+        keys=tuple(keys),
+        anchors=tuple(anchors),
+        beta=al.beta,
+        predicted_duration=al.D,
+        gesture_time=al.beta * al.D,
+        weights=weights,
+        stretches=tuple(al.stretches),
+        clip_source=clip.source,
+        start_pose=dict(al.start),
+        rest_pose=dict(al.rest),
+        joints=al.joints,
+        plan=plan,
+        clip=clip,
+        arousal=arousal,
+        config=cfg,
+        context=ctx,
+        elapsed_ms=(_time.perf_counter() - t0) * 1000.0,
+    )

@@ -1,0 +1,217 @@
+"""The timing metrics, defined once: TSA, jerk, e_sync, stage latency.
+
+TSA (temporal synchronization accuracy, ms) is the mean absolute offset between each gesture
+anchor's *executed* time and the *actual playback* time of its speech anchor:
+
+- a stroke: when the executed trajectory reaches the stroke keyframe's pose, against the onset of
+  its anchor word in the playback events;
+- the segment end: when the executed trajectory comes to rest at its final pose for good, against
+  the end of the speech (the ``done`` event).
+
+"Reaches" means: the first trajectory sample at or after the previous anchor where every joint of
+the pose is within ``tol`` of it; when no sample gets that close (a simplified or resynchronized
+stroke, a pose passed through between samples) the sample closest to it before the next anchor.
+Both are quantised to the trajectory's sampling, which for an executed trajectory is the motion
+cycle. Times are seconds from the speech start; ``motion_start`` says when the motion began on that
+axis. The paper's TSA also allows a global scale λⱼ on the speech times; resinhr reports λ = 1.
+
+Jerk is the mean absolute third derivative of the joint angle (rad/s³), by finite differences of
+the executed trajectory at its sampling (the motion cycle), per joint and averaged over the joints
+that move.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from resinhr.core.speech import SpeechEvent
+from resinhr.motion.timeline import Trajectory
+
+
+@dataclass(frozen=True)
+class AnchorSpec:
+    """What to look for in an executed trajectory: a pose tied to a speech instant."""
+
+    kind: str  # "stroke" or "segment_end"
+    pose: Mapping[str, float]
+    planned_time: float
+    word: int | None = None
+    word_text: str = ""
+    gesture: int | None = None
+
+
+@dataclass(frozen=True)
+class AnchorPair:
+    kind: str
+    gesture: int | None
+    word: int | None
+    word_text: str
+    planned_time: float
+    motion_time: float | None
+    speech_time: float | None
+
+    @property
+    def offset(self) -> float | None:
+        """Executed motion time minus speech time (s); None when either side is missing."""
+        if self.motion_time is None or self.speech_time is None:
+            return None
+        return self.motion_time - self.speech_time
+
+    def to_dict(self) -> dict[str, Any]:
+        off = self.offset
+        return {
+            "kind": self.kind,
+            "gesture": self.gesture,
+            "word": self.word,
+            "word_text": self.word_text,
+            "planned_time": round(self.planned_time, 4),
+            "motion_time": None if self.motion_time is None else round(self.motion_time, 4),
+            "speech_time": None if self.speech_time is None else round(self.speech_time, 4),
+            "offset_ms": None if off is None else round(off * 1000.0, 2),
+        }
+
+
+@dataclass(frozen=True)
+class TSAResult:
+    tsa_ms: float
+    pairs: tuple[AnchorPair, ...]
+
+    @property
+    def measured(self) -> list[AnchorPair]:
+        return [p for p in self.pairs if p.offset is not None]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"tsa_ms": round(self.tsa_ms, 3), "pairs": [p.to_dict() for p in self.pairs]}
+
+
+def anchor_specs(aligned: Any) -> list[AnchorSpec]:
+    """The anchors of an ``AlignedSegment``: each stroke's pose and the final pose."""
+    out = []
+    for a in aligned.anchors:
+        key = aligned.keys[a.key]
+        out.append(AnchorSpec(a.kind, key.pose, a.motion_time, a.word, a.word_text, a.gesture))
+    return out
+
+
+def _distance(traj: Trajectory, pose: Mapping[str, float]) -> np.ndarray:
+    cols = [traj.names.index(j) for j in pose if j in traj.names]
+    if not cols:
+        return np.full(len(traj.times), np.inf)
+    target = np.array([pose[traj.names[c]] for c in cols])
+    return np.abs(traj.q[:, cols] - target[None, :]).max(axis=1)
+
+
+def executed_times(
+    traj: Trajectory, specs: Sequence[AnchorSpec], motion_start: float = 0.0, tol: float = 1e-6
+) -> list[float]:
+    """Executed time of each anchor (s on the speech axis), in order; see the module docstring."""
+    t = traj.times + motion_start
+    out: list[float] = []
+    lo = 0
+    for n, spec in enumerate(specs):
+        d = _distance(traj, spec.pose)
+        if spec.kind == "segment_end":
+            away = np.flatnonzero(d > tol)
+            i = int(away[-1]) + 1 if len(away) else lo
+            i = min(max(i, lo), len(t) - 1)
+        else:
+            later = [s.planned_time for s in specs[n + 1 :] if s.kind == "stroke"]
+            nxt = later[0] if later else np.inf
+            window = np.flatnonzero((np.arange(len(t)) >= lo) & (t <= nxt + motion_start + 1e-9))
+            if not len(window):
+                window = np.arange(lo, len(t))
+            hit = window[d[window] <= tol]
+            i = int(hit[0]) if len(hit) else int(window[np.argmin(d[window])])
+        out.append(float(t[i]))
+        lo = i
+    return out
+
+
+def speech_times(
+    events: Sequence[SpeechEvent], speech_start: float | None = None
+) -> tuple[dict[int, float], float | None]:
+    """Word onsets by word index and the speech end, in seconds from the speech start."""
+    t0 = speech_start
+    if t0 is None:
+        started = next((e for e in events if e.kind == "started"), None)
+        t0 = started.time if started is not None else 0.0
+    words: dict[int, float] = {}
+    end = None
+    for e in events:
+        if e.kind == "word" and e.index is not None and e.index not in words:
+            words[e.index] = e.time - t0
+        elif e.kind in ("done", "interrupted") and end is None:
+            end = e.time - t0
+    return words, end
+
+
+def tsa(
+    executed: Trajectory,
+    specs: Sequence[AnchorSpec],
+    events: Sequence[SpeechEvent],
+    motion_start: float = 0.0,
+    speech_start: float | None = None,
+    tol: float = 1e-6,
+) -> TSAResult:
+    """TSA of an executed trajectory against actual playback events (see the module docstring).
+
+    ``motion_start`` is when the trajectory's t = 0 falls, in seconds from the speech start.
+    Anchors whose word event never came are listed with ``speech_time`` None and left out of the mean.
+    """
+    words, end = speech_times(events, speech_start)
+    motion = executed_times(executed, specs, motion_start, tol)
+    pairs = []
+    for spec, mt in zip(specs, motion, strict=True):
+        st = end if spec.kind == "segment_end" else words.get(spec.word) if spec.word is not None else None
+        pairs.append(AnchorPair(spec.kind, spec.gesture, spec.word, spec.word_text, spec.planned_time, mt, st))
+    offs = [abs(p.offset) for p in pairs if p.offset is not None]
+    return TSAResult(float(np.mean(offs)) * 1000.0 if offs else float("nan"), tuple(pairs))
+
+
+@dataclass(frozen=True)
+class JerkResult:
+    per_joint: dict[str, float]
+    mean: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"mean": round(self.mean, 3), "per_joint": {k: round(v, 3) for k, v in self.per_joint.items()}}
+
+
+def jerk(traj: Trajectory, joints: Sequence[str] | None = None, active_rad: float = 1e-3) -> JerkResult:
+    """Mean |d³q/dt³| by finite differences at the trajectory's (uniform) sampling; the mean is over
+    the joints that move more than ``active_rad``."""
+    t = traj.times
+    dt = np.diff(t)
+    if len(t) < 4:
+        return JerkResult({}, 0.0)
+    step = float(np.median(dt))
+    uniform = np.abs(dt - step) <= 1e-6
+    names = list(joints) if joints is not None else list(traj.names)
+    per = {}
+    for n in names:
+        q = traj.q[:, traj.names.index(n)]
+        if float(q.max() - q.min()) <= active_rad:
+            continue
+        j = np.diff(q, 3) / step**3
+        ok = uniform[:-2] & uniform[1:-1] & uniform[2:]  # a short last sample would bias the estimate
+        per[n] = float(np.abs(j[ok]).mean()) if ok.any() else 0.0
+    return JerkResult(per, float(np.mean(list(per.values()))) if per else 0.0)
+
+
+def e_sync(pairs: Sequence[tuple[float, float]]) -> float:
+    """The paper's e_sync: mean |t_speech − t_motion| over (speech, motion) time pairs (s)."""
+    if not pairs:
+        return 0.0
+    return float(np.mean([abs(s - m) for s, m in pairs]))
+
+
+def cycle_samples(timeline: Any, cycle_s: float = 0.02, tail_s: float = 0.1) -> Trajectory:
+    """What a robot running ``timeline`` at a ``cycle_s`` motion cycle reads back until the
+    timeline is over plus ``tail_s``: the drawn curve on the cycle grid only (no sample at the exact
+    key times), all joints of the timeline."""
+    n = int(np.ceil((timeline.duration + tail_s) / cycle_s - 1e-9)) + 1
+    return timeline.sample(times=np.arange(n) * cycle_s)

@@ -1,0 +1,451 @@
+"""The run-time SyncMonitor: compares speech playback with the motion plan and degrades gracefully.
+
+It consumes three inputs, all read against the injected Clock: speech playback events (started,
+word, mark, done, interrupted), motion progress from the robot (which timeline it runs and how far
+it is, by its own timer), and ``tick()`` once per motion cycle. It produces decisions.
+
+Every word event is a sync point: the plan expects word i when the motion reaches the instant it
+was aligned to, so its error is eᵢ = t_speech − t_motion with t_motion = plan start + robot lag +
+the plan's time for that word. ``e_sync`` is the paper's mean |eᵢ| over the sync points seen since
+the current plan began. Above ε (``TimingConfig.epsilon_s``):
+
+- drift up to ``epsilon_large_s`` while speech runs → **resync** the remaining keyframes to the
+  speech as observed (the speaking rate is re-estimated from the word events so far);
+- larger drift → **simplify** the remaining motion (strokes only, smaller, then rest);
+- speech that ends (done / interrupted) while the plan still has gestures left → **return_to_rest**;
+- speech silent for ``silence_timeout_s`` past its next expected word → **hold**; if it resumes,
+  resync; if it stays silent or ends, return to rest.
+
+A missing word event is noted and skipped (the next word still syncs). A clock jump — the clock
+running backwards, or moving more than ``clock_jump_s`` further than the robot's own timer between
+two progress reports — is noted and compensated, so no duration computed from the clock goes
+negative.
+
+A new timeline never cuts in mid-movement: it takes over at the first instant ahead where the
+current plan moves every joint slower than ``switch_velocity`` (a stroke apex, a hold, a rest), and
+is verified from the pose there. Every degradation and every noted fault is a record in ``trace``.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from resinhr.core.clock import Clock
+from resinhr.core.config import TimingConfig
+from resinhr.core.speech import SpeechEvent
+from resinhr.motion.timeline import Timeline
+from resinhr.motion.verifier import VerifyContext
+from resinhr.timing import degrade
+from resinhr.timing.align import AlignedSegment, Anchor, ScheduledKey
+
+DecisionKind = Literal["continue", "resync", "simplify", "hold", "return_to_rest"]
+
+
+@dataclass(frozen=True)
+class MotionProgress:
+    """The robot's report: at clock ``time`` it is ``position`` seconds into timeline ``plan``."""
+
+    time: float
+    position: float
+    plan: int = 0
+
+
+@dataclass(frozen=True)
+class TraceEvent:
+    """Something the monitor noticed: word_missing, anchor_missing, clock_jump, speech_stalled,
+    speech_resumed, speech_ended, motion_lag, switched."""
+
+    kind: str
+    time: float
+    detail: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Decision:
+    """What to do with the rest of the segment. ``timeline`` (None for continue) replaces the
+    current one when the robot reaches ``switch_position`` on it (clock ``switch_time``); it is
+    verified from ``start_pose`` (``violations`` is empty) and becomes plan ``plan``."""
+
+    kind: DecisionKind
+    time: float
+    reason: str
+    e_sync: float
+    drift_s: float
+    plan: int
+    switch_position: float = 0.0
+    switch_time: float = 0.0
+    velocity_step: float = 0.0
+    timeline: Timeline | None = None
+    start_pose: dict[str, float] = field(default_factory=dict)
+    late_s: float = 0.0
+    violations: tuple = ()
+    latency_ms: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "kind": self.kind,
+            "time": round(self.time, 4),
+            "reason": self.reason,
+            "e_sync_ms": round(self.e_sync * 1000, 2),
+            "drift_ms": round(self.drift_s * 1000, 2),
+            "plan": self.plan,
+            "switch_position": round(self.switch_position, 4),
+            "switch_time": round(self.switch_time, 4),
+            "velocity_step": round(self.velocity_step, 4),
+            "duration": None if self.timeline is None else self.timeline.duration,
+            "late_ms": round(self.late_s * 1000, 2),
+            "violations": [v.message for v in self.violations],
+            "latency_ms": round(self.latency_ms, 3),
+        }
+
+
+@dataclass
+class _Plan:
+    id: int
+    timeline: Timeline
+    keys: tuple[ScheduledKey, ...]
+    anchors: tuple[Anchor, ...]
+    start: float  # corrected clock time its t = 0 falls (planned)
+    expected: dict[int, float]  # word → timeline time the plan expects it
+    expected_end: float | None
+    final: bool = False  # a degraded plan that no longer follows the speech
+
+
+class SyncMonitor:
+    def __init__(
+        self,
+        aligned: AlignedSegment,
+        clock: Clock,
+        config: TimingConfig | None = None,
+        context: VerifyContext | None = None,
+    ) -> None:
+        self.aligned = aligned
+        self.clock = clock
+        self.cfg = config or aligned.config
+        self.ctx = context or aligned.context
+        self.joints = aligned.joints
+        self.trace: list[TraceEvent | Decision] = []
+        self.decisions: list[Decision] = []
+        self._offset = 0.0  # clock correction for jumps
+        self._last_raw: float | None = None
+        self._last_progress: tuple[float, float, int] | None = None
+        self.speech_start: float | None = None
+        self.words_seen: dict[int, float] = {}
+        self._missing: set[int] = set()
+        self.speech_state: Literal["waiting", "running", "stalled", "ended"] = "waiting"
+        self.lag = 0.0
+        self._sync: list[tuple[float, float]] = []
+        self._plan: _Plan | None = None
+        self._pending: _Plan | None = None
+        self._next_id = 0
+        self._resting = False
+        self._anchor_words = {a.word for a in aligned.anchors if a.kind == "stroke"}
+        self._plan_words = {w.index: w.start for w in aligned.clip.words}
+        self._plan_end = aligned.clip.duration
+
+    # -- time --------------------------------------------------------------------------------------
+
+    def _now(self, raw: float | None = None) -> float:
+        """Corrected clock: a reading that goes backwards is a jump, compensated from here on."""
+        r = self.clock.now() if raw is None else raw
+        if self._last_raw is not None and r < self._last_raw - 1e-6:
+            jump = r - self._last_raw
+            self._offset += jump
+            self._note("clock_jump", r - self._offset, jump_s=jump, detected_by="clock went backwards")
+        self._last_raw = r
+        return r - self._offset
+
+    def _note(self, kind: str, t: float, **detail: Any) -> None:
+        self.trace.append(TraceEvent(kind, t, detail))
+
+    # -- lifecycle ---------------------------------------------------------------------------------
+
+    def start(self, motion_start: float | None = None, speech_start: float | None = None) -> None:
+        """Speech and motion begin (default: now, together). Times are clock readings."""
+        now = self._now()
+        m = now if motion_start is None else motion_start - self._offset
+        s = m if speech_start is None else speech_start - self._offset
+        self.speech_start = s
+        shift = s - m  # timeline time of the speech start
+        expected = {i: t + shift for i, t in self._plan_words.items()}
+        self._plan = _Plan(
+            self._new_id(),
+            self.aligned.timeline,
+            self.aligned.keys,
+            self.aligned.anchors,
+            m,
+            expected,
+            self._plan_end + shift,
+        )
+
+    def _new_id(self) -> int:
+        i = self._next_id
+        self._next_id += 1
+        return i
+
+    @property
+    def plan_id(self) -> int:
+        return self._plan.id if self._plan is not None else -1
+
+    @property
+    def e_sync(self) -> float:
+        if not self._sync:
+            return 0.0
+        return float(np.mean([abs(s - m) for s, m in self._sync]))
+
+    # -- inputs ------------------------------------------------------------------------------------
+
+    def on_motion(self, progress: MotionProgress) -> Decision | None:
+        now = self._now(progress.time)
+        self._activate_pending(progress.plan)
+        plan = self._plan
+        if plan is None or progress.plan != plan.id:
+            return None
+        last = self._last_progress
+        if last is not None and last[2] == progress.plan:
+            d_clock = now - last[0]
+            d_robot = progress.position - last[1]
+            if d_clock - d_robot > self.cfg.clock_jump_s:
+                # the robot's own timer says much less time passed than the clock: the clock jumped
+                jump = d_clock - d_robot
+                self._offset += jump
+                now -= jump
+                self._note("clock_jump", now, jump_s=jump, detected_by="clock ran ahead of the robot's timer")
+        moving = last is None or progress.position > last[1] + 1e-9
+        self._last_progress = (now, progress.position, progress.plan)
+        lag = now - plan.start - progress.position
+        self.lag = lag
+        if (
+            abs(lag) > self.cfg.epsilon_s
+            and moving
+            and self._pending is None
+            and not plan.final
+            and not self._resting
+            and self.speech_state == "running"
+            and self._has_future_anchor(now)
+        ):
+            # the robot fell behind (or ran ahead of) its plan: every later word would be off by it
+            self._note("motion_lag", now, lag_s=lag)
+            return self._degrade("resync", now, f"the robot lags its plan by {lag * 1000:.0f} ms", -lag)
+        return None
+
+    def on_speech(self, ev: SpeechEvent) -> Decision | None:
+        now = self._now(ev.time)
+        if self._plan is None:
+            self.start()
+        if ev.kind == "started":
+            return None
+        if ev.kind in ("done", "interrupted"):
+            return self._speech_end(now, ev.kind)
+        if ev.kind != "word" or ev.index is None:
+            return None
+        i = ev.index
+        if i in self.words_seen:
+            return None
+        for j in self._plan_words:
+            if j < i and j not in self.words_seen and j not in self._missing:
+                self._missing.add(j)
+                self._note("anchor_missing" if j in self._anchor_words else "word_missing", now, word=j)
+        self.words_seen[i] = now
+        resumed = self.speech_state == "stalled"
+        self.speech_state = "running"
+        if resumed:
+            self._note("speech_resumed", now, word=i)
+        plan = self._plan
+        assert plan is not None
+        if self._resting or (plan.final and not resumed):
+            return None
+        if i in plan.expected:
+            t_motion = plan.start + self.lag + plan.expected[i]
+            self._sync.append((now, t_motion))
+        drift = self._drift(now)
+        if self._pending is not None and not resumed:
+            return Decision("continue", now, "a new plan is about to take over", self.e_sync, drift, plan.id)
+        if resumed:
+            return self._degrade("resync", now, "speech resumed after a pause", drift)
+        if self.e_sync <= self.cfg.epsilon_s or len(self._sync) < 2 or not self._has_future_anchor(now):
+            return Decision("continue", now, "in sync", self.e_sync, drift, plan.id)
+        if abs(drift) <= self.cfg.epsilon_large_s:
+            return self._degrade("resync", now, f"e_sync {self.e_sync * 1000:.0f} ms above ε", drift)
+        return self._degrade("simplify", now, f"drift {drift * 1000:.0f} ms above the resync limit", drift)
+
+    def tick(self) -> Decision | None:
+        """Once per motion cycle: notices speech that went silent."""
+        now = self._now()
+        plan = self._plan
+        if self._resting:
+            return None
+        if plan is None or self.speech_state != "running" or self._pending is not None:
+            if plan is not None and self.speech_state == "stalled" and plan.final:
+                # still silent when the hold runs out: go to rest
+                end = plan.start + self.lag + plan.timeline.duration
+                if now >= end - 0.05 and self._pending is None:
+                    return self._degrade("return_to_rest", now, "speech stayed silent", self._drift(now))
+            return None
+        nxt = self._next_expected(now)
+        if nxt is None:
+            return None
+        if now > nxt + self.cfg.silence_timeout_s:
+            self.speech_state = "stalled"
+            self._note("speech_stalled", now, expected_at=nxt)
+            return self._degrade("hold", now, "speech went silent mid-segment", self._drift(now))
+        return None
+
+    # -- reasoning ---------------------------------------------------------------------------------
+
+    def _speech_end(self, now: float, kind: str) -> Decision:
+        plan = self._plan
+        assert plan is not None
+        self.speech_state = "ended"
+        drift = self._drift(now)
+        if not plan.final and plan.expected_end is not None and kind == "done":
+            self._sync.append((now, plan.start + self.lag + plan.expected_end))
+        end_clock = plan.start + self.lag + plan.timeline.duration
+        remaining = end_clock - now
+        self._note("speech_ended", now, event=kind, motion_left_s=remaining)
+        if remaining <= self.cfg.epsilon_s:
+            return Decision("continue", now, "speech and motion end together", self.e_sync, drift, plan.id)
+        position = now - plan.start - self.lag
+        if self._in_final_retraction(plan, position) and remaining <= self.cfg.epsilon_large_s:
+            return Decision("continue", now, "the final retraction is already under way", self.e_sync, drift, plan.id)
+        return self._degrade("return_to_rest", now, f"speech {kind} with {remaining:.2f} s of motion left", drift)
+
+    @staticmethod
+    def _in_final_retraction(plan: _Plan, position: float) -> bool:
+        moving = [k for k in plan.keys if k.role not in ("rest", "retraction", "wait")]
+        return not moving or position >= moving[-1].time
+
+    def _rate(self) -> tuple[float, float, float]:
+        """(a, t_ref, w_ref): speech runs at a× the plan's pace since word time w_ref, heard at t_ref."""
+        seen = sorted((self._plan_words[i], t) for i, t in self.words_seen.items() if i in self._plan_words)
+        if not seen:
+            s = self.speech_start or 0.0
+            return 1.0, s, 0.0
+        w_last, t_last = seen[-1]
+        pts = seen[-8:]
+        if len(pts) >= 2 and pts[-1][0] - pts[0][0] > 0.15:
+            w = np.array([p[0] for p in pts])
+            t = np.array([p[1] for p in pts])
+            a = float(np.polyfit(w, t, 1)[0])
+        elif w_last > 0.2 and self.speech_start is not None:
+            a = (t_last - self.speech_start) / w_last
+        else:
+            a = 1.0
+        return float(np.clip(a, 0.5, 2.0)), t_last, w_last
+
+    def _predict(self) -> tuple[dict[int, float], float]:
+        """Clock times of the words not heard yet and of the speech end."""
+        a, t_ref, w_ref = self._rate()
+        words = {i: t_ref + a * (w - w_ref) for i, w in self._plan_words.items() if i not in self.words_seen}
+        return words, t_ref + a * (self._plan_end - w_ref)
+
+    def _next_expected(self, now: float) -> float | None:
+        words, end = self._predict()
+        future = [t for i, t in words.items() if i not in self._missing]
+        return min(future) if future else end
+
+    def _drift(self, now: float) -> float:
+        if not self._sync:
+            return 0.0
+        s, m = self._sync[-1]
+        return s - m
+
+    def _has_future_anchor(self, now: float) -> bool:
+        plan = self._plan
+        assert plan is not None
+        position = now - plan.start - self.lag
+        return any(k.time > position + 0.02 for k in plan.keys)
+
+    # -- degradation -------------------------------------------------------------------------------
+
+    def _switch(self, plan: _Plan, now: float) -> tuple[float, dict[str, float], float]:
+        """Where on the current timeline the new one takes over: the first instant ahead (one motion
+        cycle at least) where every joint moves slower than ``switch_velocity``."""
+        position = max(0.0, now - plan.start - self.lag)
+        cycle = self.ctx.motion_cycle_s
+        end = plan.timeline.duration
+        grid = np.arange(position + cycle, max(end, position + cycle) + 1e-9, 0.005)
+        if not len(grid) or grid[-1] < end:
+            grid = np.append(grid, max(end, position + cycle))
+        tr = plan.timeline.sample(times=grid)
+        speed = np.abs(tr.dq).max(axis=1) if tr.dq.size else np.zeros(len(grid))
+        ok = np.flatnonzero(speed <= self.cfg.switch_velocity)
+        i = int(ok[0]) if len(ok) else len(grid) - 1
+        pose = {n: float(tr.q[i, k]) for k, n in enumerate(tr.names)}
+        return float(grid[i]), pose, float(speed[i])
+
+    def _degrade(self, kind: DecisionKind, now: float, reason: str, drift: float) -> Decision:
+        t0 = _time.perf_counter()
+        plan = self._plan
+        assert plan is not None
+        position, pose, vstep = self._switch(plan, now)
+        switch_clock = plan.start + self.lag + position
+        pose = {j: pose.get(j, self.aligned.start_pose[j]) for j in self.joints}
+        words, end = self._predict()
+        rel_words = {i: t - switch_clock for i, t in words.items()}
+        rel_end = end - switch_clock
+        rest = self.aligned.rest_pose
+        cfg, ctx = self.cfg, self.ctx
+        if kind == "resync":
+            rem = degrade.resync(plan.keys, plan.anchors, position, pose, rel_words, rel_end, self.joints, cfg, ctx)
+            if rem.late_s > cfg.epsilon_s:
+                simple = degrade.simplify(
+                    plan.keys, plan.anchors, position, pose, rel_words, rel_end, rest, self.joints, cfg, ctx
+                )
+                if simple.late_s < rem.late_s:
+                    reason += f"; resync would land {rem.late_s * 1000:.0f} ms late, simplified instead"
+                    kind, rem = "simplify", simple
+        elif kind == "simplify":
+            rem = degrade.simplify(
+                plan.keys, plan.anchors, position, pose, rel_words, rel_end, rest, self.joints, cfg, ctx
+            )
+        elif kind == "hold":
+            rem = degrade.hold(pose, max(2 * cfg.silence_timeout_s, 0.5), self.joints, ctx)
+        else:
+            rem = degrade.return_to_rest(pose, rest, self.joints, cfg, ctx)
+        final = kind in ("hold", "return_to_rest", "simplify")
+        self._resting = kind == "return_to_rest"
+        new = _Plan(
+            self._new_id(),
+            rem.timeline,
+            rem.keys,
+            rem.anchors,
+            switch_clock,
+            {i: t for i, t in rel_words.items()} if not final else {},
+            rel_end if not final else None,
+            final,
+        )
+        self._pending = new
+        d = Decision(
+            kind,
+            now,
+            reason,
+            self.e_sync,
+            drift,
+            new.id,
+            position,
+            switch_clock,
+            vstep,
+            rem.timeline,
+            pose,
+            rem.late_s,
+            rem.violations,
+            (_time.perf_counter() - t0) * 1000.0,
+        )
+        self.trace.append(d)
+        self.decisions.append(d)
+        return d
+
+    def _activate_pending(self, running: int) -> None:
+        if self._pending is not None and running == self._pending.id:
+            old = self._plan
+            self._plan = self._pending
+            self._pending = None
+            self._sync = []
+            self._last_progress = None
+            self.lag = 0.0
+            self._note("switched", self._plan.start, plan=self._plan.id, previous=old.id if old else None)
