@@ -217,7 +217,7 @@ class _Aligner:
                 "order gestures by the words they accompany, one gesture per word",
             )
         self.onsets = onsets
-        self.extra_min: dict[tuple[int, str, int], float] = {}
+        self.extra_scale: dict[tuple[int, str, int], float] = {}
         self.stretches: list[Stretch] = []
 
     # -- durations from the speech ------------------------------------------------------------------
@@ -255,6 +255,11 @@ class _Aligner:
             share = s_prep / max(n_prep, 1) if kind == "preparation" else s_stroke / n_stroke
             role: KeyRole = "stroke" if i == s else kind  # type: ignore[assignment]
             pre.append(_Move(g, "pre", i, role, dict(p), b * share, i == s))
+        if g > 0:
+            # joints an earlier gesture moved and this one does not go back to rest while it prepares
+            # (when that gesture's retraction was dropped they would otherwise stay where it left them)
+            own = gest.joints
+            pre[0].pose = {**{j: self.rest[j] for j in self.joints if j not in own}, **pre[0].pose}
         post: list[_Move] = []
         n_post = max(len(post_poses), 1)
         for i, (_kind, p) in enumerate(post_poses):
@@ -285,7 +290,7 @@ class _Aligner:
                 need = max(
                     need, cv * d * self._inv_v[j], math.sqrt(ca * d * self._inv_a), math.cbrt(cj * d * self._inv_j)
                 )
-        return max(need * 1.02, self.extra_min.get(m.id, 0.0))
+        return need * 1.02 * self.extra_scale.get(m.id, 1.0)
 
     def _durations(
         self, moves: list[_Move], frm: dict[str, float]
@@ -301,15 +306,19 @@ class _Aligner:
             pose.update(m.pose)
         return out, mins, pose
 
-    @staticmethod
-    def _scaled(moves: list[_Move], base: dict[str, float], k: float) -> list[_Move]:
-        """The moves with every excursion from ``base`` scaled by k (the final rest pose kept)."""
+    def _scaled(self, moves: list[_Move], base: dict[str, float], k: float) -> list[_Move]:
+        """The moves with the gesture's own excursions from ``base`` scaled by k (returns to rest kept)."""
         if k >= 1.0:
             return moves
-        return [
-            m if m.role == "rest" else replace(m, pose={j: base[j] + k * (a - base[j]) for j, a in m.pose.items()})
-            for m in moves
-        ]
+        out = []
+        for m in moves:
+            if m.role == "rest":
+                out.append(m)
+                continue
+            own = self.plan.gestures[m.gesture].joints
+            pose = {j: base[j] + k * (a - base[j]) if j in own else a for j, a in m.pose.items()}
+            out.append(replace(m, pose=pose))
+        return out
 
     @staticmethod
     def _fit(durs: list[float], mins: list[float], room: float) -> list[float]:
@@ -503,9 +512,9 @@ class _Aligner:
             if k.move is None:
                 continue
             ratio = (v.value or 1.0) / (v.limit or 1.0)
-            cur = times[i] - times[i - 1]
-            need = cur * max(ratio, 1.0) ** (1.0 / _EXPONENT[v.kind]) * 1.05
-            self.extra_min[k.move] = max(self.extra_min.get(k.move, 0.0), need)
+            # scale rather than set the move's minimum, so that a smaller excursion still needs less time
+            grow = max(ratio, 1.0) ** (1.0 / _EXPONENT[v.kind]) * 1.05
+            self.extra_scale[k.move] = self.extra_scale.get(k.move, 1.0) * grow
 
 
 def align(

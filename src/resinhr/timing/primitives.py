@@ -116,7 +116,8 @@ def synthesize(
     stop = np.concatenate([[True], np.asarray(stops, dtype=bool)])
     stop[-1] = True
     if primitive == "cubic":
-        cs = CubicSpline(times, q, axis=0, bc_type=((1, 0.0), (1, 0.0)))
+        zero = np.zeros(q.shape[1])
+        cs = CubicSpline(times, q, axis=0, bc_type=((1, zero), (1, zero)))
         v = cs(times, 1)
         t, qq = times, q
     else:
