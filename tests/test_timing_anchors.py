@@ -20,7 +20,15 @@ WORDS = _words([("hello", 0.3, 0.0), ("beautiful", 0.5, 0.2), ("world", 0.3, 0.0
 
 
 def test_syllable_counts():
-    assert [syllables(w) for w in ("a", "hello", "beautiful", "make", "table", "1987", "rhythm")] == [1, 2, 3, 1, 2, 4, 1]
+    assert [syllables(w) for w in ("a", "hello", "beautiful", "make", "table", "1987", "rhythm")] == [
+        1,
+        2,
+        3,
+        1,
+        2,
+        4,
+        1,
+    ]
 
 
 def test_speech_axis_is_monotone_and_invertible():

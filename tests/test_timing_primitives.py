@@ -76,5 +76,5 @@ def test_min_duration_keeps_a_move_within_the_limits():
         tracks = synthesize(JOINTS, [d * scale], START, np.array([[START[0] - 1.2, START[1] + 0.6]]), [True])
         tl = Timeline(tuple(tr for tr in tracks), start_pose=dict(zip(JOINTS, START, strict=True)))
         assert (verify(tl, ctx) == []) is ok
-    cv, ca, cj = peak_coefficients("minimum_jerk", 3)
+    cv, _, _ = peak_coefficients("minimum_jerk", 3)
     assert cv == pytest.approx(1.875, rel=0.01)  # the quintic's peak speed is kept

@@ -24,9 +24,9 @@ err_console = Console(stderr=True, highlight=False)
 
 
 def _register_all() -> None:
-    from resinhr.cli import check, config_cmd, demo, speech
+    from resinhr.cli import check, config_cmd, demo, speech, timing
 
-    for module in (check, config_cmd, demo, speech):
+    for module in (check, config_cmd, demo, speech, timing):
         module.register(app)
 
 

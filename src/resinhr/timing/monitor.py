@@ -7,13 +7,15 @@ it is, by its own timer), and ``tick()`` once per motion cycle. It produces deci
 Every word event is a sync point: the plan expects word i when the motion reaches the instant it
 was aligned to, so its error is eᵢ = t_speech − t_motion with t_motion = plan start + robot lag +
 the plan's time for that word. ``e_sync`` is the paper's mean |eᵢ| over the sync points seen since
-the current plan began. Above ε (``TimingConfig.epsilon_s``):
+the current plan began. Above ε (``TimingConfig.epsilon_s``), when the last three errors lie on one
+side beyond ε/2 (a persistent drift, not per-word noise):
 
 - drift up to ``epsilon_large_s`` while speech runs → **resync** the remaining keyframes to the
   speech as observed (the speaking rate is re-estimated from the word events so far);
 - larger drift → **simplify** the remaining motion (strokes only, smaller, then rest);
 - speech that ends (done / interrupted) while the plan still has gestures left → **return_to_rest**;
-- speech silent for ``silence_timeout_s`` past its next expected word → **hold**; if it resumes,
+- speech silent for ``silence_timeout_s`` past the second word it still expects (one missing word
+  event is tolerated) → **hold**; if it resumes,
   resync; if it stays silent or ends, return to rest.
 
 A missing word event is noted and skipped (the next word still syncs). A clock jump — the clock
@@ -41,6 +43,9 @@ from resinhr.motion.timeline import Timeline
 from resinhr.motion.verifier import VerifyContext
 from resinhr.timing import degrade
 from resinhr.timing.align import AlignedSegment, Anchor, ScheduledKey
+
+#: Speech a rate estimate must span before it is trusted fully (s of planned speech).
+_RATE_BASELINE_S = 0.3
 
 DecisionKind = Literal["continue", "resync", "simplify", "hold", "return_to_rest"]
 
@@ -267,7 +272,7 @@ class SyncMonitor:
             return Decision("continue", now, "a new plan is about to take over", self.e_sync, drift, plan.id)
         if resumed:
             return self._degrade("resync", now, "speech resumed after a pause", drift)
-        if self.e_sync <= self.cfg.epsilon_s or len(self._sync) < 2 or not self._has_future_anchor(now):
+        if self.e_sync <= self.cfg.epsilon_s or not self._persistent() or not self._has_future_anchor(now):
             return Decision("continue", now, "in sync", self.e_sync, drift, plan.id)
         if abs(drift) <= self.cfg.epsilon_large_s:
             return self._degrade("resync", now, f"e_sync {self.e_sync * 1000:.0f} ms above ε", drift)
@@ -319,34 +324,48 @@ class SyncMonitor:
         moving = [k for k in plan.keys if k.role not in ("rest", "retraction", "wait")]
         return not moving or position >= moving[-1].time
 
-    def _rate(self) -> tuple[float, float, float]:
-        """(a, t_ref, w_ref): speech runs at a× the plan's pace since word time w_ref, heard at t_ref."""
+    def _rate(self) -> tuple[float, float]:
+        """(a, b): word w of the plan is heard at clock a·w + b, from the words heard so far.
+
+        The slope is trusted in proportion to how much speech it spans (fully from
+        ``_RATE_BASELINE_S``): per-word timing noise over a short stretch would otherwise be read as
+        a change of speaking rate and extrapolated over the rest of the segment. The offset is the
+        median over the last few words, for the same reason.
+        """
         seen = sorted((self._plan_words[i], t) for i, t in self.words_seen.items() if i in self._plan_words)
         if not seen:
-            s = self.speech_start or 0.0
-            return 1.0, s, 0.0
-        w_last, t_last = seen[-1]
-        pts = seen[-8:]
-        if len(pts) >= 2 and pts[-1][0] - pts[0][0] > 0.15:
-            w = np.array([p[0] for p in pts])
-            t = np.array([p[1] for p in pts])
-            a = float(np.polyfit(w, t, 1)[0])
-        elif w_last > 0.2 and self.speech_start is not None:
-            a = (t_last - self.speech_start) / w_last
-        else:
-            a = 1.0
-        return float(np.clip(a, 0.5, 2.0)), t_last, w_last
+            return 1.0, self.speech_start or 0.0
+        w = np.array([p[0] for p in seen[-8:]])
+        t = np.array([p[1] for p in seen[-8:]])
+        span = float(w[-1] - w[0])
+        a = 1.0
+        if len(w) >= 2 and span > 0.15:
+            fit = float(np.clip(np.polyfit(w, t, 1)[0], 0.5, 2.0))
+            a = 1.0 + (fit - 1.0) * min(1.0, span / _RATE_BASELINE_S)
+        b = float(np.median(t[-4:] - a * w[-4:]))
+        return a, b
 
     def _predict(self) -> tuple[dict[int, float], float]:
         """Clock times of the words not heard yet and of the speech end."""
-        a, t_ref, w_ref = self._rate()
-        words = {i: t_ref + a * (w - w_ref) for i, w in self._plan_words.items() if i not in self.words_seen}
-        return words, t_ref + a * (self._plan_end - w_ref)
+        a, b = self._rate()
+        words = {i: a * w + b for i, w in self._plan_words.items() if i not in self.words_seen}
+        return words, a * self._plan_end + b
 
     def _next_expected(self, now: float) -> float | None:
+        """When speech counts as overdue: the second word still expected (one missing word event
+        is tolerated), else the predicted end."""
         words, end = self._predict()
-        future = [t for i, t in words.items() if i not in self._missing]
-        return min(future) if future else end
+        future = sorted(t for i, t in words.items() if i not in self._missing)
+        return future[1] if len(future) > 1 else end
+
+    def _persistent(self) -> bool:
+        """A drift worth acting on: the last three sync errors lie on the same side, each beyond ε/2.
+        A rate change or a lag does that; per-word timing noise of a predicted clip does not."""
+        if len(self._sync) < 3:
+            return False
+        last = [s - m for s, m in self._sync[-3:]]
+        half = 0.5 * self.cfg.epsilon_s
+        return all(e > half for e in last) or all(e < -half for e in last)
 
     def _drift(self, now: float) -> float:
         if not self._sync:

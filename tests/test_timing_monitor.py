@@ -1,0 +1,140 @@
+"""SyncMonitor fault cases: each yields its decision, a trace record and feasible remaining motion."""
+
+import numpy as np
+import pytest
+
+from resinhr.core.clock import VirtualClock
+from resinhr.core.speech import SpeechEvent
+from resinhr.motion.verifier import VerifyContext, verify
+from resinhr.speech import make_tts, prosody_for
+from resinhr.speech.playback import play_clip
+from resinhr.timing import Decision, SegmentGestures, SyncMonitor, TraceEvent, align, tsa
+from resinhr.timing.replay import Faults, replay
+from resinhr.timing.samples import beat_right, open_arms
+
+TEXT = "Thank you for waiting so patiently, the results are finally here."
+CYCLE = 0.02
+
+
+@pytest.fixture(scope="module")
+def aligned():
+    clip = make_tts().synthesize(TEXT, prosody_for("HAPPY"))
+    return align(SegmentGestures((beat_right("patiently"), open_arms("finally"))), clip, arousal=5.0)
+
+
+def _checked(result, aligned):
+    """Every decision's timeline verifies from its start pose and takes over at a near stop; the
+    executed motion never accelerates beyond the limit (no abrupt stop)."""
+    ctx = VerifyContext()
+    for d in result.decisions:
+        assert d.timeline is not None and d.timeline.duration > 0
+        assert all(float(t.times[0]) > 0 and np.all(np.diff(t.times) > 0) for t in d.timeline.tracks)
+        assert verify(d.timeline, ctx.with_previous({**ctx.body.posture("StandInit"), **d.start_pose})) == []
+        assert d.violations == ()
+        assert d.velocity_step / CYCLE <= ctx.config.max_acceleration
+        assert d in result.monitor.trace
+    q = result.executed.q
+    acc = np.diff(q, 2, axis=0) / CYCLE**2
+    assert np.abs(acc).max() <= ctx.config.max_acceleration * 1.1
+    return [d.kind for d in result.decisions], [e.kind for e in result.monitor.trace if isinstance(e, TraceEvent)]
+
+
+def _tsa(result):
+    return tsa(result.executed, result.specs, result.true_events)
+
+
+def test_nominal_speech_needs_no_degradation(aligned):
+    r = replay(aligned)
+    kinds, notes = _checked(r, aligned)
+    assert kinds == [] and "speech_ended" in notes
+    assert _tsa(r).tsa_ms < CYCLE * 1000
+    assert r.monitor.e_sync < 0.005
+
+
+@pytest.mark.parametrize("rate", [1.3, 0.7])
+def test_speech_slower_or_faster_than_predicted_is_caught_up(aligned, rate):
+    r = replay(aligned, Faults(speech_rate=rate))
+    kinds, _ = _checked(r, aligned)
+    assert kinds and kinds[0] in ("resync", "simplify")
+    if rate > 1:
+        assert kinds[0] == "resync"  # slower speech leaves time to re-time the keys
+    blind = replay(aligned, Faults(speech_rate=rate), monitor=False)
+    with_monitor, without = _tsa(r).tsa_ms, _tsa(blind).tsa_ms
+    assert with_monitor < CYCLE * 1000 < 100 < without
+
+
+def test_speech_that_stops_mid_segment_holds_then_rests(aligned):
+    r = replay(aligned, Faults(stop_at=1.2, stop_event=None))
+    kinds, notes = _checked(r, aligned)
+    assert kinds == ["hold", "return_to_rest"]
+    assert "speech_stalled" in notes
+    rest = np.array([aligned.rest_pose[n] for n in r.executed.names])
+    assert np.allclose(r.executed.q[-1], rest, atol=1e-6)
+
+
+def test_interrupted_speech_returns_to_rest_smoothly(aligned):
+    r = replay(aligned, Faults(stop_at=1.2, stop_event="interrupted"))
+    kinds, notes = _checked(r, aligned)
+    assert kinds == ["return_to_rest"] and "speech_ended" in notes
+    d = r.decisions[0]
+    assert d.timeline.duration >= aligned.config.min_rest_s
+    rest = np.array([aligned.rest_pose[n] for n in r.executed.names])
+    assert np.allclose(r.executed.q[-1], rest, atol=1e-6)
+
+
+def test_missing_word_events_are_noted_and_skipped(aligned):
+    anchor = next(a.word for a in aligned.anchors if a.kind == "stroke")
+    r = replay(aligned, Faults(missing_words=(3, anchor)))
+    kinds, notes = _checked(r, aligned)
+    assert kinds == []
+    assert "word_missing" in notes and "anchor_missing" in notes
+    result = _tsa(r)
+    assert [p.speech_time is None for p in result.pairs].count(True) == 1  # listed, not measured
+    assert result.tsa_ms < CYCLE * 1000
+
+
+def test_a_lagging_robot_is_resynchronized(aligned):
+    r = replay(aligned, Faults(motion_stall=(0.3, 0.25)))
+    kinds, _ = _checked(r, aligned)
+    assert kinds and kinds[0] in ("resync", "simplify")
+    blind = replay(aligned, Faults(motion_stall=(0.3, 0.25)), monitor=False)
+    assert _tsa(r).tsa_ms < _tsa(blind).tsa_ms
+
+
+@pytest.mark.parametrize("jump", [1.5, -1.0])
+def test_clock_jumps_are_compensated(aligned, jump):
+    r = replay(aligned, Faults(clock_jump=(0.8, jump)))
+    kinds, notes = _checked(r, aligned)
+    assert notes.count("clock_jump") == 1
+    assert kinds == []
+    assert _tsa(r).tsa_ms < CYCLE * 1000
+
+
+def test_clock_jump_without_robot_progress_yields_no_negative_durations(aligned):
+    clock = VirtualClock(50.0)
+    mon = SyncMonitor(aligned, clock)
+    mon.start()
+    decisions = []
+    for w in aligned.clip.words:
+        clock.advance(max(0.0, 50.0 + w.start - clock.now()) if w.index < 5 else 0.0)
+        if w.index == 5:
+            clock.jump(-2.0)
+        ev = SpeechEvent("word", clock.now(), clock.now() - 50.0, w.index, w.text)
+        d = mon.on_speech(ev)
+        decisions.append(d)
+        clock.advance(0.05)
+    assert any(isinstance(e, TraceEvent) and e.kind == "clock_jump" for e in mon.trace)
+    for d in decisions:
+        assert isinstance(d, Decision)
+        assert d.timeline is None or (d.timeline.duration > 0 and verify(d.timeline, VerifyContext()) == [])
+        assert d.switch_position >= 0
+
+
+def test_monitor_follows_real_playback_events(aligned):
+    clock = VirtualClock()
+    mon = SyncMonitor(aligned, clock)
+    mon.start()
+    got = []
+    play_clip(aligned.clip, clock, on_event=lambda ev: got.append(mon.on_speech(ev)))
+    assert all(d is None or d.kind == "continue" for d in got)
+    assert mon.e_sync < 1e-3 and not mon.decisions
