@@ -108,7 +108,7 @@ def tsa_figures(data) -> None:
         for prim in ("minimum_jerk", "cubic", "bezier"):
             cfg = TimingConfig(primitive=prim)
             try:
-                tl = al.timeline if prim == "minimum_jerk" else align(plan, clip, it.arousal, cfg).timeline
+                tl = al.timeline if prim == al.config.primitive else align(plan, clip, it.arousal, cfg).timeline
             except TimingError:  # the C2 spline overshoots a joint range: refused, counted
                 infeasible[prim] = infeasible.get(prim, 0) + 1
                 continue

@@ -106,7 +106,8 @@ class TimingConfig(_Section):
     beta_min: float = Field(0.9, ge=0.5, le=1.0, description="lower bound of β")
     beta_max: float = Field(1.1, ge=1.0, le=2.0, description="upper bound of β")
     primitive: Literal["minimum_jerk", "cubic", "bezier"] = Field(
-        "minimum_jerk", description="trajectory primitive between keyframes"
+        "bezier",
+        description="trajectory primitive between keyframes (bezier: lowest jerk at the motion cycle, measured)",
     )
     subdivisions: int = Field(3, ge=1, le=8, description="Bezier pieces per key interval for minimum_jerk")
     preparation_syllables: float = Field(2.0, gt=0.0, description="speech a preparation phase covers")

@@ -3,14 +3,17 @@
 Every primitive becomes explicit ``[angle, [3, -dt, da], [3, dt, da]]`` keys with time handles a third
 of each interval, so NAOqi (and ``Timeline``) draw exactly the curve computed here:
 
-- ``bezier``: one cubic Hermite piece per key interval, velocities by Choregraphe's rule (zero at
+- ``bezier`` (default): one cubic Hermite piece per key interval, velocities by Choregraphe's rule (zero at
   extremes and stops, the mean slope elsewhere, bounded so no piece overshoots). C1.
 - ``cubic``: scipy's C2 cubic spline through the keys, at rest at both ends. Smoothest in
   acceleration, but it rings between repeated keys (holds) and may overshoot.
-- ``minimum_jerk`` (default): a quintic Hermite per interval with zero acceleration at the keys
+- ``minimum_jerk``: a quintic Hermite per interval with zero acceleration at the keys
   (the minimum-jerk profile between rests, Flash & Hogan), split into ``subdivisions`` cubic pieces
   that match its position and velocity at the sub-keys. C1 at every key and C2 up to the small
   residue of the split; holds stay exactly still.
+
+On the project's jerk metric (finite differences at the 20 ms motion cycle) ``bezier`` measured
+lowest over the speech corpus (``benchmarks/bench_timing.py``), hence the default.
 
 Every curve starts and ends at rest, so consecutive segments join with position and velocity
 continuity.
@@ -102,7 +105,7 @@ def synthesize(
     start: Sequence[float],
     key_angles: np.ndarray,
     stops: Sequence[bool],
-    primitive: Primitive = "minimum_jerk",
+    primitive: Primitive = "bezier",
     subdivisions: int = 3,
 ) -> tuple[Track, ...]:
     """Bezier tracks through keys shared by all joints.
