@@ -77,3 +77,7 @@ class UnsafeMotionError(ResinError):
     def __init__(self, message: str, hint: str | None = None, violations: Sequence[Violation] = ()) -> None:
         super().__init__(message, hint)
         self.violations = list(violations)
+
+
+class TimingError(ResinError):
+    """Gestures cannot be aligned to speech: a bad gesture plan, an anchor word that is not spoken."""
