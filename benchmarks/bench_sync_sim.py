@@ -20,7 +20,6 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from _common import machine
 from bench_timing import cases
-
 from resinhr.core.clock import VirtualClock
 from resinhr.motion.timeline import Trajectory
 from resinhr.robot.simulated import SimulatedNao
