@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, Literal
 
 import numpy as np
@@ -158,8 +159,9 @@ class Timeline:
     def names(self) -> tuple[str, ...]:
         return tuple(t.joint for t in self.tracks)
 
-    @property
+    @cached_property
     def duration(self) -> float:
+        """Seconds from the command to the last key (tracks are not changed after construction)."""
         return max((float(t.times[-1]) for t in self.tracks), default=0.0)
 
     @property

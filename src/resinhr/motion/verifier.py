@@ -131,6 +131,7 @@ class _Verifier:
         self.start = self._start_pose()
         self._moving: set[str] | None = None
         self._curves: Any = None
+        self._rows: np.ndarray | None = None
 
     def _start_pose(self) -> dict[str, float]:
         prev = self.ctx.previous_pose
@@ -262,8 +263,11 @@ class _Verifier:
     # -- curve checks -----------------------------------------------------------------------------
 
     def _joint_rows(self, cs: Any) -> np.ndarray:
-        idx = self.body.index
-        return np.fromiter((idx[n] for n in cs.joints), dtype=np.int64, count=len(cs.joints))
+        """Body-order index of each curve's joint."""
+        if self._rows is None:
+            idx = self.body.index
+            self._rows = np.fromiter((idx[n] for n in cs.joints), dtype=np.int64, count=len(cs.joints))
+        return self._rows
 
     def _ranges(self, cs: Any) -> None:
         mins, umin, maxs, umax = cs.angle_extremes()
