@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$(pwd)
-EXTRAS=${RESINHR_EXTRAS:-dev}
+EXTRAS=${RESINHR_EXTRAS:-dev,retrieval}
 PY=${PYTHON:-python3}
 
 # Debian packages the tests and demo use; installed only when missing and when we may.

@@ -42,3 +42,7 @@ class MotionFormatError(ResinError):
     def __init__(self, message: str, hint: str | None = None, violations: Sequence[Violation] = ()) -> None:
         super().__init__(message, hint)
         self.violations = list(violations)
+
+
+class LibraryError(ResinError):
+    """A gesture library file or entry is missing, malformed or inconsistent."""
