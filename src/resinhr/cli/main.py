@@ -24,9 +24,9 @@ err_console = Console(stderr=True, highlight=False)
 
 
 def _register_all() -> None:
-    from resinhr.cli import check, config_cmd, demo
+    from resinhr.cli import check, config_cmd, demo, library
 
-    for module in (check, config_cmd, demo):
+    for module in (check, config_cmd, demo, library):
         module.register(app)
 
 
