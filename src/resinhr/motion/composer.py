@@ -45,7 +45,9 @@ V = ViolationKind
 _DERIVATIVE = {V.SPEED, V.ACCELERATION, V.JERK}
 #: peak speed of an automatic-Bezier interval relative to its mean slope (1.5 for an S-curve
 #: between rests); the extra margin covers the slope a key inherits from its neighbours
-_BEZIER_PEAK = 2.0
+_BEZIER_PEAK = 1.6
+#: the same for acceleration: a cubic's peak is 6 Δa/Δt² between rests, more with inherited slopes
+_BEZIER_ACCEL = 6.5
 _MARGIN = 0.03  # rad kept inside every joint range
 
 
@@ -104,14 +106,15 @@ class ComposerOptions:
 
     @classmethod
     def preset(cls, mode: str) -> ComposerOptions:
-        m = mode.lower().replace("-", "_")
+        # the paper's names (PreDefined, Speech-Only, NoEmotion) and snake case both work
+        m = mode.lower().replace("-", "").replace("_", "")
         if m in ("full", "resinhr"):
             return cls("full")
         if m == "predefined":
             return cls("predefined", semantic=True, emotion=False, adapt=False, beats=False, max_gestures=1)
-        if m == "speech_only":
+        if m == "speechonly":
             return cls("speech_only", semantic=False, emotion=False, adapt=True, beats=True)
-        if m == "no_emotion":
+        if m == "noemotion":
             return cls("no_emotion", semantic=True, emotion=False, adapt=True, beats=True)
         raise ResinError(f"unknown composer mode {mode!r}", "use full, predefined, speech_only or no_emotion")
 
@@ -158,6 +161,7 @@ class PlacedGesture:
     score: float | None = None
     anchor_word: str | None = None
     reasons: tuple[str, ...] = ()
+    amplitude: float | None = None  # the gain used for this gesture when it had to be smaller to fit
 
 
 @dataclass
@@ -256,8 +260,7 @@ class Composer:
         violations: list[Violation] = []
         for attempt in range(4):
             m = mod.scaled(strength)
-            m = replace(m, speed=max(0.3, m.speed * slow))
-            placed = self._place(segment, opts, m, start, retrieval, gesture_ids)
+            placed = self._place(segment, opts, m, start, retrieval, gesture_ids, slow)
             tl = self._build(segment, placed, m, start, opts)
             violations = verify(tl, ctx)
             if not violations:
@@ -271,7 +274,7 @@ class Composer:
         assert tl is not None
         repairs: list[Repair] = []
         final = mod.scaled(strength)
-        final = replace(final, speed=max(0.3, final.speed * slow))
+        final = replace(final, speed=final.speed * slow)
         if violations:
             fixed = repair(tl, violations, ctx)
             tl, repairs = fixed.timeline, list(fixed.repairs)
@@ -310,24 +313,29 @@ class Composer:
         need = max(abs(self._mod(j, self._rest[j], m) - start[j]) / (self._vmax[j] / 3.0) for j in self._joints)
         return float(np.clip(need, 0.25, 1.2))
 
-    def _max_speed(self, g: Gesture, m: Modulation, scale: float) -> float:
-        """The largest time compression that keeps ``g`` under the speed limits when modulated."""
+    def _max_speed(self, g: Gesture, m: Modulation) -> float:
+        """The largest time compression that keeps ``g`` under the speed and acceleration limits
+        when modulated (estimated per key interval from the automatic-Bezier peaks)."""
         best = np.inf
+        amax = self.context.config.max_acceleration
         for j, (ts, angles) in g.angles.items():
             a = np.array([self._mod(j, self._rest[j], m), *(self._mod(j, x, m) for x in angles)])
-            t = np.array([0.0, *ts]) * scale
-            dt, da = np.diff(t), np.abs(np.diff(a))
+            dt, da = np.diff(np.array([0.0, *ts])), np.abs(np.diff(a))
             ok = da > 1e-9
             if ok.any():
-                best = min(best, float(np.min(self._vmax[j] * dt[ok] / (_BEZIER_PEAK * da[ok]))))
+                v = self._vmax[j] * dt[ok] / (_BEZIER_PEAK * da[ok])
+                acc = np.sqrt(amax * dt[ok] ** 2 / (_BEZIER_ACCEL * da[ok]))
+                best = min(best, float(v.min()), float(acc.min()))
         return best
 
-    def _scale_for(self, g: Gesture, m: Modulation, opts: ComposerOptions) -> float:
-        """Seconds of output per authored second: the arousal speed, never past the speed limits."""
+    def _scale_for(self, g: Gesture, m: Modulation, opts: ComposerOptions, slow: float = 1.0) -> float:
+        """Seconds of output per authored second: the arousal speed, never past the joint limits,
+        times ``slow`` (< 1 when verification asked for slower motion)."""
         if not opts.adapt:
             return 1.0
-        cap = self._max_speed(g, m, 1.0)
-        return 1.0 / min(m.speed, cap) if np.isfinite(cap) else 1.0 / m.speed
+        cap = self._max_speed(g, m)
+        speed = min(m.speed, cap) if np.isfinite(cap) else m.speed
+        return 1.0 / (speed * slow)
 
     def _place(
         self,
@@ -337,6 +345,7 @@ class Composer:
         start: Mapping[str, float],
         retrieval: RetrievalResult | None,
         forced: Sequence[str] | None,
+        slow: float = 1.0,
     ) -> list[PlacedGesture]:
         t_in = self._transition(start, m)
         end = seg.duration
@@ -353,17 +362,29 @@ class Composer:
         for g, score, reasons in cands:
             if len(placed) >= (opts.max_gestures if forced is None else len(forced)):
                 break
-            c = self._scale_for(g, m, opts)
+            amp = None
+            c = self._scale_for(g, m, opts, slow)
             d = g.spec.duration * c
+            if opts.adapt and cursor + d > end + 1e-9 and m.amplitude > 1.0:
+                # a bigger gesture needs more time at the same joint speeds: shrink it to fit first
+                for f in (0.5, 0.0):
+                    m2 = replace(m, amplitude=1.0 + f * (m.amplitude - 1.0))
+                    c, amp = self._scale_for(g, m2, opts, slow), m2.amplitude
+                    d = g.spec.duration * c
+                    if cursor + d <= end + 1e-9:
+                        break
+                m_g = replace(m, amplitude=amp)
+            else:
+                m_g = m
             if not opts.adapt:  # PreDefined: the first gesture as authored, whatever the duration
                 placed.append(PlacedGesture(g.id, role, cursor, cursor + d, c, score, None, reasons))
                 break
             if cursor + d > end + 1e-9:
-                if placed or forced is not None:
+                if placed:
                     continue
-                # nothing placed yet: compress the best gesture up to its speed limit to fit
+                # nothing placed yet: compress the best gesture up to its joint limits to fit
                 fit = (end - cursor) / g.spec.duration
-                if fit <= 0 or fit < 1.0 / max(self._max_speed(g, m, 1.0), 1e-9):
+                if fit <= 0 or fit < 1.0 / (max(self._max_speed(g, m_g), 1e-9) * slow):
                     continue
                 c, d = fit, end - cursor
             s, anchor = cursor, None
@@ -372,10 +393,10 @@ class Composer:
                 if w.start - stroke >= cursor - 1e-9 and w.start - stroke + d <= end + 1e-9:
                     s, anchor = w.start - stroke, w.text
                     break
-            placed.append(PlacedGesture(g.id, role, s, s + d, c, score, anchor, reasons))
+            placed.append(PlacedGesture(g.id, role, s, s + d, c, score, anchor, reasons, amp))
             cursor = s + d
-        if opts.beats and opts.adapt:
-            placed = self._fill_beats(seg, opts, m, placed, t_in, stressed, retrieval)
+        if opts.beats and opts.adapt and forced is None:
+            placed = self._fill_beats(seg, opts, m, placed, t_in, stressed, retrieval, slow)
         return placed
 
     def _beat_for(self, n: int, opts: ComposerOptions, retrieval: RetrievalResult | None) -> Gesture:
@@ -397,6 +418,7 @@ class Composer:
         t_in: float,
         stressed: list[WordTiming],
         retrieval: RetrievalResult | None,
+        slow: float = 1.0,
     ) -> list[PlacedGesture]:
         """Beats whose strokes land on stressed words (or, without words, on a steady rhythm) in
         the time no chosen gesture occupies."""
@@ -411,7 +433,7 @@ class Composer:
         n = 0
         for t, word in anchors:
             g = self._beat_for(n, opts, retrieval)
-            c = self._scale_for(g, m, opts)
+            c = self._scale_for(g, m, opts, slow)
             d, stroke = g.spec.duration * c, g.spec.stroke * c
             s = t - stroke
             if s < t_in - 1e-9 or s + d > seg.duration + 1e-9:
@@ -456,11 +478,12 @@ class Composer:
         end = max([seg.duration, t_in + 0.05, *(p.end for p in placed)])
         for p in placed:
             g = self.library.get(p.gesture_id)
+            mp = m if p.amplitude is None else replace(m, amplitude=p.amplitude)
             for j in self._joints:
                 if j in g.angles:
                     ts, angles = g.angles[j]
                     for t, a in zip(ts, angles, strict=True):
-                        keys[j].append((p.start + t * p.time_scale, self._mod(j, a, m)))
+                        keys[j].append((p.start + t * p.time_scale, self._mod(j, a, mp)))
                 else:
                     # hold still joints through the gesture, so a later key does not drift them
                     last = keys[j][-1][1]

@@ -186,7 +186,7 @@ class Retriever:
 
     def build_index(self) -> None:
         """Load the vectors from the cache, or embed every text and write the cache."""
-        if self.kind != "embedding" or self.load_index():
+        if self.kind != "embedding" or self._index.vectors is not None or self.load_index():
             return
         t0 = time.perf_counter()
         v = self.encoder.encode(self._index.texts)
