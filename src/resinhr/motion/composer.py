@@ -220,6 +220,7 @@ class Composer:
         self._hi = {j: body.joints[j].max - (_MARGIN if not j.endswith("Hand") else 0.0) for j in self._joints}
         self._vmax = {j: float(body.max_velocity[body.index[j]]) for j in self._joints}
         self._beats = self.library.by_category("beat")
+        self._speed_cache: dict[tuple[str, float, float, float, float], float] = {}
 
     @property
     def retriever(self) -> Retriever:
@@ -316,6 +317,15 @@ class Composer:
     def _max_speed(self, g: Gesture, m: Modulation) -> float:
         """The largest time compression that keeps ``g`` under the speed and acceleration limits
         when modulated (estimated per key interval from the automatic-Bezier peaks)."""
+        key = (g.id, m.amplitude, m.head_pitch, m.openness, m.hand)
+        hit = self._speed_cache.get(key)
+        if hit is None:
+            if len(self._speed_cache) > 4096:
+                self._speed_cache.clear()
+            hit = self._speed_cache[key] = self._max_speed_uncached(g, m)
+        return hit
+
+    def _max_speed_uncached(self, g: Gesture, m: Modulation) -> float:
         best = np.inf
         amax = self.context.config.max_acceleration
         for j, (ts, angles) in g.angles.items():

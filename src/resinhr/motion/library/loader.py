@@ -13,6 +13,7 @@ from __future__ import annotations
 import difflib
 import hashlib
 import json
+import math
 import os
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -25,7 +26,7 @@ from pydantic import ValidationError
 
 from resinhr.core.errors import LibraryError
 from resinhr.core.violations import Violation
-from resinhr.motion.keys import parse_triple
+from resinhr.motion.keys import TIME_RESOLUTION, parse_triple
 from resinhr.motion.library.schema import CATEGORIES, GestureSpec, LibraryFile
 from resinhr.motion.timeline import Timeline
 from resinhr.motion.verifier import VerifyContext, verify
@@ -164,12 +165,33 @@ def parse_gesture(entry: Any, source: str, index: int, body: NaoBody | None = No
             "gestures use the head and arms only; the legs hold the stance",
         )
     kf = spec.keyframes
+    if _plainly_valid(kf.names, kf.times, kf.keys):
+        return spec
     _, problems = parse_triple(kf.names, kf.times, kf.keys, body.names)
     if problems:
         p: Violation = problems[0]
         field_name = "keyframes" + (f" ({p.joint})" if p.joint else "")
         raise LibraryError(f"{label}: field {field_name}: {p.message}", "fix the names/times/keys lists")
     return spec
+
+
+def _plainly_valid(names: list[str], times: list[list[float]], keys: list[list[Any]]) -> bool:
+    """A quick yes for the common case (plain angles, increasing times), so that loading a large
+    library stays fast; anything else goes through the full structural check for its message."""
+    if len(names) != len(times) or len(names) != len(keys) or len(set(names)) != len(names):
+        return False
+    for ts, ks in zip(times, keys, strict=True):
+        if not ts or len(ts) != len(ks):
+            return False
+        prev = 0.0
+        for t, k in zip(ts, ks, strict=True):
+            if type(k) not in (float, int) or not math.isfinite(k) or type(t) not in (float, int):
+                return False
+            t = round(t, 4)
+            if not math.isfinite(t) or t - prev < TIME_RESOLUTION / 2 or (prev == 0.0 and t < TIME_RESOLUTION):
+                return False
+            prev = t
+    return True
 
 
 def load_file(path: str | Path, body: NaoBody | None = None) -> list[Gesture]:

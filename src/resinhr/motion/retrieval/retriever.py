@@ -213,7 +213,8 @@ class Retriever:
             self.build_index()
             assert idx.vectors is not None
             q = self.encoder.encode([query])[0]
-            sims = idx.vectors @ q
+            # einsum runs single-threaded: BLAS threads on a busy 2-core machine made this 5-10x slower
+            sims = np.einsum("ij,j->i", idx.vectors, q)
             best = np.maximum.reduceat(sims, idx.starts)
             # which text won, for the reasons: the first text whose similarity equals its gesture's best
             hit = sims >= best[idx.owner] - 1e-7
