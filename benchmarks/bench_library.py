@@ -99,6 +99,19 @@ QUERIES = [
 ]
 
 
+class _StoredVectors:
+    """An encoder that returns vectors computed beforehand: times the search around the model."""
+
+    engine = "stored"
+    model_id = "stored"
+
+    def __init__(self, vectors: dict[str, np.ndarray]) -> None:
+        self.vectors = vectors
+
+    def encode(self, texts: list[str]) -> np.ndarray:
+        return np.stack([self.vectors[t] for t in texts])
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=200)
@@ -141,6 +154,17 @@ def main() -> int:
             measure(lambda: r.search(next(qs), 5, "HAPPY", 5.0, 4.0), args.runs),
             5.0,
         )
+
+        if kind == "embedding":
+            # where the time goes: the model's forward pass for the query, and everything else
+            enc = r.encoder
+            report("  of which query encoding", measure(lambda: enc.encode([next(qs)]), args.runs))
+            r._encoder = _StoredVectors({q: enc.encode([q])[0] for q in QUERIES})
+            report(
+                "  of which search around the encoder (vectors given)",
+                measure(lambda: r.search(next(qs), 5, "HAPPY", 5.0, 4.0), args.runs),
+            )
+            r._encoder = enc
 
         def load_and_index() -> None:
             rr = Retriever(load_library([big_path]), kind, cache=cache)  # type: ignore[arg-type]
