@@ -81,3 +81,7 @@ class UnsafeMotionError(ResinError):
 
 class TimingError(ResinError):
     """Gestures cannot be aligned to speech: a bad gesture plan, an anchor word that is not spoken."""
+
+
+class LibraryError(ResinError):
+    """A gesture library file or entry is missing, malformed or inconsistent."""
