@@ -26,10 +26,11 @@ from resinhr.core.errors import MotionFormatError, ResinError
 from resinhr.core.violations import Violation, ViolationKind
 from resinhr.motion.keys import KeyLimits
 from resinhr.motion.timeline import Timeline
+from resinhr.robot import fastcheck
 from resinhr.robot.balance import SupportPolygon, support_polygon, support_state
 from resinhr.robot.body import NaoBody, default_body
 from resinhr.robot.collision import COLLISION_PAIRS, clearance_matrix
-from resinhr.robot.kinematics import CHAIN_BY_NAME, CHAINS, ChainFrames, chain_frames, stacked_chain_frames
+from resinhr.robot.kinematics import CHAIN_BY_NAME, CHAINS, ChainFrames, chain_frames
 
 V = ViolationKind
 
@@ -129,6 +130,7 @@ class _Verifier:
         self.out: list[Violation] = []
         self.start = self._start_pose()
         self._moving: set[str] | None = None
+        self._curves: Any = None
 
     def _start_pose(self) -> dict[str, float]:
         prev = self.ctx.previous_pose
@@ -163,13 +165,15 @@ class _Verifier:
 
     def _checks(self) -> None:
         tl = self.tl
+        self._curves = curves = tl.curves(self.start)
         self._pose_jump()
         self._duration()
         self._forbidden()
         self._handles()
-        curves = tl.curves(self.start)
         self._ranges(curves)
         self._derivatives(curves)
+        if tl.duration > self.cfg.max_duration_s:
+            return  # already rejected for its length; sampling it could need unbounded memory
         self._coupled(curves)
         if self.ctx.check_collision or self.ctx.check_balance:
             self._kinematics(curves)
@@ -215,8 +219,9 @@ class _Verifier:
 
     def _forbidden(self) -> None:
         tol = self.cfg.forbidden_tolerance
+        moving = self._moving_joints()  # a forbidden joint that holds its stance is no problem
         for t in self.tl.tracks:
-            if t.joint not in self.ctx.forbidden:
+            if t.joint not in self.ctx.forbidden or t.joint not in moving:
                 continue
             dev = np.abs(t.angles - self.start[t.joint])
             if dev.max() > tol:
@@ -354,16 +359,37 @@ class _Verifier:
         return out
 
     def _moving_joints(self) -> set[str]:
-        """Joints whose keys leave the start pose (a track that only repeats it changes nothing)."""
+        """Joints whose curve leaves the start pose (a track that only repeats it changes nothing)."""
         if self._moving is None:
-            self._moving = {t.joint for t in self.tl.tracks if np.any(np.abs(t.angles - self.start[t.joint]) > 1e-12)}
+            cs = self._curves
+            self._moving = {name for name, const in zip(cs.joints, cs.constant, strict=True) if not const}
         return self._moving
+
+    def _span(self, cs: Any, joint: str) -> tuple[float, float]:
+        """Lowest and highest angle a joint takes during the motion."""
+        if joint not in cs.joints:
+            return self.start[joint], self.start[joint]
+        i = cs.joints.index(joint)
+        lo, hi = cs.joint_extremes
+        return float(lo[i]), float(hi[i])
+
+    def _coupled_safe(self, cs: Any, c: Any) -> bool:
+        """True when the joint's whole span fits the tightest coupled bounds over the driver's span:
+        then no sample can break them and the curves need not be sampled."""
+        d_lo, d_hi = self._span(cs, c.driver)
+        q_lo, q_hi = self._span(cs, c.joint)
+        inside = c.driver_points[(c.driver_points > d_lo) & (c.driver_points < d_hi)]
+        lows, highs = c.bounds(np.concatenate([[d_lo, d_hi], inside]))
+        m = self.cfg.range_margin
+        return q_lo >= float(lows.max()) + m and q_hi <= float(highs.min()) - m
 
     def _coupled(self, cs: Any) -> None:
         moving = self._moving_joints()
         ts: np.ndarray | None = None
         for c in self.body.coupled:
             if c.joint not in moving and c.driver not in moving:
+                continue
+            if self._coupled_safe(cs, c):
                 continue
             if ts is None:
                 ts = self._grid(self.cfg.sample_rate_hz)
@@ -396,32 +422,40 @@ class _Verifier:
     def _kinematics(self, cs: Any) -> None:
         ts = self._grid(self.cfg.kinematic_rate_hz)
         ts = np.concatenate([[0.0], ts[ts > 0]])  # row 0 is the start pose
-        n = len(ts)
         moving = self._moving_joints()
+        far = max(2 * self.cfg.collision_margin_m, 0.01)  # pairs farther apart need no exact distance
+        legs = ("LLeg", "RLeg")
+        if any(s.joint in moving for c in legs for s in CHAIN_BY_NAME[c].steps):
+            clear, margins = self._kinematics_moving_legs(cs, ts, moving, far)
+        else:
+            # the usual case: legs in their stance, head and arms through the compiled loop
+            stance = tuple(self.start[s.joint] for c in legs for s in CHAIN_BY_NAME[c].steps)
+            names = fastcheck.geometry().joints
+            cols = self._positions(cs, ts, list(names))
+            angles = np.stack([cols[j] for j in names], axis=1)
+            clear, margins = fastcheck.check_frames(angles, _stance(stance), far)
+        if self.ctx.check_collision:
+            self._collisions(clear, ts)
+        if self.ctx.check_balance:
+            self._balance(margins, ts)
+
+    def _kinematics_moving_legs(
+        self, cs: Any, ts: np.ndarray, moving: set[str], far: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Clearances and balance margins with the numpy body model, the support polygon per frame."""
+        n = len(ts)
         chains_moving = [c for c in CHAINS if any(s.joint in moving for s in c.steps)]
-        needed = [s.joint for c in chains_moving for s in c.steps]
-        cols = self._positions(cs, ts, needed) if needed else {}
-        frames: dict[str, ChainFrames] = {}
-        arms = [c for c in chains_moving if c.name in ("LArm", "RArm")]
-        if len(arms) == 2:
-            stacked = stacked_chain_frames(arms, [cols, cols], n)
-            frames.update({c.name: f for c, f in zip(arms, stacked, strict=True)})
-        for c in chains_moving:
-            if c.name not in frames:
-                frames[c.name] = chain_frames(c, cols, n)
+        cols = self._positions(cs, ts, [s.joint for c in chains_moving for s in c.steps])
+        frames: dict[str, ChainFrames] = {c.name: chain_frames(c, cols, n) for c in chains_moving}
         for c in CHAINS:
             if c.name not in frames:
                 frames[c.name] = _still_chain(c.name, tuple(self.start[s.joint] for s in c.steps))
-        moving_legs = any(c.name.endswith("Leg") for c in chains_moving)
-        if self.ctx.check_collision:
-            self._collisions(frames, n, ts)
-        if self.ctx.check_balance:
-            self._balance(frames, n, ts, moving_legs)
+        clear = clearance_matrix(frames, n, COLLISION_PAIRS, far=far)
+        margins = np.array([support_state(_frame_slice(frames, i), 1).margin[0] for i in range(n)])
+        return clear, margins
 
-    def _collisions(self, frames: dict[str, ChainFrames], n: int, ts: np.ndarray) -> None:
+    def _collisions(self, c: np.ndarray, ts: np.ndarray) -> None:
         margin = self.cfg.collision_margin_m
-        # pairs farther apart than twice the margin need no exact distance (see clearance_matrix)
-        c = clearance_matrix(frames, n, COLLISION_PAIRS, far=max(2 * margin, 0.01))
         limit = np.minimum(margin, c[:, 0])  # a tight start may only open up
         bad = c < limit[:, None] - 1e-9
         for p in np.flatnonzero(bad.any(axis=1)):
@@ -439,12 +473,7 @@ class _Verifier:
                 extra={"pair": [a, b], "closest_time": float(ts[i])},
             )
 
-    def _balance(self, frames: dict[str, ChainFrames], n: int, ts: np.ndarray, moving_legs: bool) -> None:
-        if moving_legs:
-            margins = np.array([support_state(_frame_slice(frames, i), 1).margin[0] for i in range(n)])
-        else:
-            legs = tuple(self.start[s.joint] for c in ("LLeg", "RLeg") for s in CHAIN_BY_NAME[c].steps)
-            margins = support_state(frames, n, _still_support(legs)).margin
+    def _balance(self, margins: np.ndarray, ts: np.ndarray) -> None:
         limit = min(self.cfg.balance_margin_m, float(margins[0]))
         bad = margins < limit - 1e-9
         if bad.any():
@@ -468,6 +497,13 @@ def _still_chain(name: str, angles: tuple[float, ...]) -> ChainFrames:
 
 
 @lru_cache(maxsize=64)
+def _stance(legs: tuple[float, ...]) -> fastcheck.Stance:
+    """The compiled loop's constants for a leg stance (12 angles, left leg first)."""
+    still = {"LLeg": _still_chain("LLeg", legs[:6]), "RLeg": _still_chain("RLeg", legs[6:])}
+    return fastcheck.prepare_stance(still, _still_support(legs))
+
+
+@lru_cache(maxsize=64)
 def _still_support(legs: tuple[float, ...]) -> SupportPolygon:
     """The support polygon of a leg stance (12 angles, left leg first), shared across verifications."""
     lleg = _still_chain("LLeg", legs[:6])
@@ -476,13 +512,19 @@ def _still_support(legs: tuple[float, ...]) -> SupportPolygon:
 
 
 def _frame_slice(frames: dict[str, ChainFrames], i: int) -> dict[str, ChainFrames]:
+    """Frame i of every chain; still chains (one frame) are shared, with what they cache."""
+
     def pick(a: np.ndarray) -> np.ndarray:
         return a[:, i : i + 1] if a.shape[-1] > 1 else a
 
-    return {
+    def still(cf: ChainFrames) -> bool:
+        return next(iter(cf.positions.values())).shape[-1] == 1
+
+    return {k: cf for k, cf in frames.items() if still(cf)} | {
         k: ChainFrames(
             {p: pick(v) for p, v in cf.positions.items()},
             {r: (pick(ax[0]), pick(ax[1]), pick(ax[2])) for r, ax in cf.rotations.items()},
         )
         for k, cf in frames.items()
+        if not still(cf)
     }

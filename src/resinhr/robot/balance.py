@@ -83,11 +83,16 @@ def com_from_frames(frames: Mapping[str, ChainFrames], n: int) -> np.ndarray:
     """
     acc = np.broadcast_to(_TORSO_MOMENT[:, None], (3, n))
     for name, cf in frames.items():
-        moment = cf.cache.get("mass_moment")
-        if moment is None:
-            moment = cf.cache["mass_moment"] = _chain_moment(name, cf)
-        acc = acc + moment
+        acc = acc + chain_moment(name, cf)
     return (acc / TOTAL_MASS).T
+
+
+def chain_moment(name: str, cf: ChainFrames) -> np.ndarray:
+    """Σ mass · CoM (3, N) of a chain's links, kept on the frames object for reuse."""
+    moment = cf.cache.get("mass_moment")
+    if moment is None:
+        moment = cf.cache["mass_moment"] = _chain_moment(name, cf)
+    return moment
 
 
 def center_of_mass(angles: Mapping[str, object]) -> np.ndarray:
