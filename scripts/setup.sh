@@ -4,11 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$(pwd)
-<<<<<<< HEAD
-EXTRAS=${RESINHR_EXTRAS:-dev,retrieval}
-=======
-EXTRAS=${RESINHR_EXTRAS:-dev,speech-eval,perception}
->>>>>>> main
+EXTRAS=${RESINHR_EXTRAS:-dev,speech-eval,perception,retrieval}
 PY=${PYTHON:-python3}
 
 # Debian packages the tests and demo use; installed only when missing and when we may.
