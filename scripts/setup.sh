@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$(pwd)
-EXTRAS=${RESINHR_EXTRAS:-dev,speech-eval,perception,retrieval}
+EXTRAS=${RESINHR_EXTRAS:-dev,speech-eval,perception,retrieval,llm}
 PY=${PYTHON:-python3}
 
 # Debian packages the tests and demo use; installed only when missing and when we may.
@@ -33,6 +33,8 @@ if [ ! -f "$stamp" ]; then
   if grep -q '"torch==' pyproject.toml; then
     .venv/bin/python -m pip install -q "torch==2.13.0" 2>&1 | grep -v '^WARNING: Location' || true
   fi
+  # llama-cpp-python compiles llama.cpp; its default native build takes the AMX path and crashes on this CPU.
+  export CMAKE_ARGS="${CMAKE_ARGS:--DGGML_NATIVE=OFF -DGGML_AVX2=ON -DGGML_FMA=ON -DGGML_F16C=ON}"
   .venv/bin/python -m pip install -q -e ".[$EXTRAS]" 2>&1 | grep -v '^WARNING: Location' || true
   .venv/bin/python -c "import resinhr" || { echo "setup: resinhr did not install" >&2; exit 1; }
   rm -f .venv/.resinhr-setup-*

@@ -24,9 +24,9 @@ err_console = Console(stderr=True, highlight=False)
 
 
 def _register_all() -> None:
-    from resinhr.cli import check, config_cmd, demo, perception, speech
+    from resinhr.cli import check, config_cmd, demo, dialogue, perception, speech
 
-    for module in (check, config_cmd, demo, perception, speech):
+    for module in (check, config_cmd, demo, perception, speech, dialogue):
         module.register(app)
 
 

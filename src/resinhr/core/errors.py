@@ -66,3 +66,23 @@ class ModelUnavailableError(ResinError):
 
 class AudioDeviceError(ResinError):
     """A microphone or a robot's audio service cannot be opened or stopped delivering audio."""
+
+
+class LLMError(ResinError):
+    """An LLM backend failed: unreachable, refused, too slow, cancelled or answered unusably."""
+
+
+class LLMUnavailableError(LLMError):
+    """The configured LLM cannot be reached or loaded (server down, no key, no model file)."""
+
+
+class LLMTimeoutError(LLMError):
+    """An LLM call ran past its deadline."""
+
+
+class LLMCancelledError(LLMError):
+    """An LLM call was cancelled by its caller (the turn was interrupted)."""
+
+
+class LLMResponseError(LLMError):
+    """The LLM answered, but not in the required form, even after being re-asked."""

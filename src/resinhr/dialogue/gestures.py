@@ -1,0 +1,575 @@
+"""Channel 2: Algorithm 1, prompt-based gesture keyframes with constraint-aware replanning.
+
+For one reply segment: retrieve top-k library examples → build the prompt from the five elements
+(phrase, examples, physical constraints, style, transition + target duration) → the LLM answers in
+motion JSON or ``names/times/keys.append`` code → parse it as data (``ast``/JSON, never executed) →
+verify it from the previous segment's final pose, plus the phrase's duration window.
+
+Recovery policy (``choose_mode``), from the violation log and the retry history:
+
+* **Backtrack** — the answer was readable and its problems are local (ranges, coupled head range,
+  speed, acceleration, jerk, timing): the keys before the first violation are kept (the last valid
+  pose), and the LLM is re-prompted with the violations and that terminal configuration to write
+  only the continuation, which is merged after the kept keys. An unreadable answer is backtracked
+  once too, with the parser's error and nothing kept.
+* **From-Scratch** — the gesture's idea breaks a hard constraint (a forbidden or unknown joint,
+  self-collision, balance, too many keys), the answer was unreadable twice in a row, the problems
+  are too many to patch (more than ``_MANY`` distinct joint/kind pairs), or the same kinds came
+  back after a backtrack: fresh examples are retrieved (the ones shown before are excluded) and the
+  LLM regenerates under revised constraints (fewer joints and keys, smaller amplitude, slower).
+* Attempts are bounded by ``dialogue.max_attempts``. When they run out, or the LLM fails (timeout,
+  unreachable), the offline composer plans the segment; if even that does not verify, safe repair
+  makes it feasible. Every attempt (prompt, raw answer, parse result, violations, mode, latency,
+  overhead) is recorded in the plan.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from collections.abc import Collection, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+from resinhr.core.config import ResinConfig, load_config
+from resinhr.core.errors import LLMCancelledError, LLMError, MotionFormatError
+from resinhr.core.violations import Violation, ViolationKind
+from resinhr.dialogue.llm import LLM, CancelToken, NoLLM
+from resinhr.dialogue.prompts import render
+from resinhr.dialogue.reply import _call_record, extract_json
+from resinhr.dialogue.retrieval import GestureRetriever, Retrieved
+from resinhr.dialogue.types import ExampleRef, GestureAttempt, GesturePlan, Mode, ReplySegment, gesture_schema
+from resinhr.motion.formats.choregraphe import parse_choregraphe
+from resinhr.motion.library import GESTURE_JOINTS, Gesture
+from resinhr.motion.repair import repair
+from resinhr.motion.timeline import Timeline, Track
+from resinhr.motion.verifier import VerifyContext, as_timeline, verify
+from resinhr.robot.body import NaoBody
+
+V = ViolationKind
+_HARD = frozenset({V.FORBIDDEN_JOINT, V.UNKNOWN_JOINT, V.SELF_COLLISION, V.BALANCE, V.TOO_MANY_KEYS, V.EMPTY})
+_MANY = 8
+_FENCE = re.compile(r"```(?:json|python|py)?\s*\n?(.*?)```", re.S | re.I)
+
+
+# -- the offline composer (what the planner falls back to) ----------------------------------------
+
+
+@runtime_checkable
+class Composer(Protocol):
+    name: str
+
+    def plan(self, segment: ReplySegment, previous_pose: Mapping[str, float], duration: float) -> Timeline: ...
+
+
+class RetrievalComposer:
+    """Interim offline composer: the best-fitting library gesture, time-scaled to the phrase.
+
+    The motion package's composer replaces this once it lands; the planner only needs ``plan``.
+    """
+
+    name = "retrieval-composer"
+
+    def __init__(self, retriever: GestureRetriever, body: NaoBody | None = None) -> None:
+        self.retriever = retriever
+        self.body = body
+
+    def plan(self, segment: ReplySegment, previous_pose: Mapping[str, float], duration: float) -> Timeline:
+        hits = self.retriever.retrieve(segment.text, segment.emotion.value, segment.valence, segment.arousal, 1)
+        if not hits:
+            return Timeline.hold(previous_pose, duration, sorted(GESTURE_JOINTS & set(previous_pose)))
+        return fit_gesture(hits[0].gesture, duration, self.body)
+
+
+def fit_gesture(gesture: Gesture, duration: float, body: NaoBody | None = None) -> Timeline:
+    """A library gesture with its key times scaled so that it ends at ``duration``."""
+    kf = gesture.spec.keyframes
+    end = max(max(t) for t in kf.times)
+    k = duration / end if end > 0 else 1.0
+    times = [[round(float(t) * k, 4) for t in ts] for ts in kf.times]
+    keys = [[float(a[0]) if isinstance(a, list) else float(a) for a in ks] for ks in kf.keys]
+    return Timeline.from_naoqi(kf.names, times, keys, body=body)
+
+
+# -- the prompt's constraint and style elements ---------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Style:
+    description: str
+    keys_per_second: float
+    amplitude_rad: float
+    speed_pct: int
+    smoothness: str
+
+
+def style_for(valence: float, arousal: float) -> Style:
+    """Speed, smoothness and amplitude from arousal; openness from valence."""
+    a = (max(-10.0, min(10.0, arousal)) + 10.0) / 20.0
+    tempo = "slow, gentle" if a < 0.4 else ("moderate" if a < 0.7 else "lively, energetic")
+    if valence > 2:
+        shape = "open, outward movements (arms away from the body, palms up, head up)"
+    elif valence < -2:
+        shape = "closed, inward movements (arms near the body, head lowered)"
+    else:
+        shape = "relaxed, balanced movements"
+    return Style(
+        description=f"{tempo}, {shape}",
+        keys_per_second=round(1.0 + 2.0 * a, 1),
+        amplitude_rad=round(0.3 + 0.7 * a, 2),
+        speed_pct=round(30 + 40 * a),
+        smoothness="very smooth with no sudden stops" if a < 0.4 else "smooth and continuous",
+    )
+
+
+def allowed_joints(body: NaoBody, forbidden: Collection[str]) -> list[str]:
+    return [j for j in body.names if j in GESTURE_JOINTS and j not in forbidden]
+
+
+def joint_table(body: NaoBody, joints: list[str]) -> list[dict[str, Any]]:
+    return [
+        {
+            "name": j,
+            "min": round(body.joints[j].min, 3),
+            "max": round(body.joints[j].max, 3),
+            "speed": round(float(body.max_velocity[body.index[j]]), 2),
+        }
+        for j in joints
+    ]
+
+
+def head_coupling(body: NaoBody, points: int = 5) -> list[dict[str, float]]:
+    c = next(c for c in body.coupled if c.joint == "HeadPitch")
+    yaws = np.linspace(c.driver_points[0], c.driver_points[-1], points)
+    lo, hi = c.bounds(yaws)
+    return [
+        {"yaw": round(float(y), 2), "min": round(float(a), 3), "max": round(float(b), 3)}
+        for y, a, b in zip(yaws, lo, hi, strict=True)
+    ]
+
+
+def example_view(hit: Retrieved) -> dict[str, Any]:
+    kf = hit.gesture.spec.keyframes
+    keys = [[round(float(a[0]) if isinstance(a, list) else float(a), 3) for a in ks] for ks in kf.keys]
+    return {
+        "id": hit.gesture.id,
+        "description": hit.gesture.spec.description,
+        "duration": hit.gesture.spec.duration,
+        "reason": hit.reason or "its fit",
+        "keyframes": {"names": kf.names, "times": kf.times, "keys": keys},
+    }
+
+
+# -- parsing an answer (data only) ----------------------------------------------------------------
+
+
+class _GestureAnswer(BaseModel):
+    model_config = ConfigDict(extra="ignore")
+
+    names: list[Any]
+    times: list[Any]
+    keys: list[Any]
+
+
+@dataclass
+class ParsedAnswer:
+    timeline: Timeline | None
+    format: str | None
+    error: str | None = None
+    violations: list[Violation] = field(default_factory=list)
+
+
+def parse_answer(text: str, ctx: VerifyContext) -> ParsedAnswer:
+    """The motion in an LLM answer (motion JSON or keyframe code), never executed."""
+    body = text.strip()
+    m = _FENCE.search(body)
+    if m:
+        body = m.group(1).strip()
+    if ".append" in body and "names" in body:
+        source = body
+        for name in ("keys", "times", "names"):
+            if not re.search(rf"^\s*{name}\s*=", source, re.M):
+                source = f"{name} = list()\n" + source
+        try:
+            tl = parse_choregraphe(source, "the answer").timeline
+        except MotionFormatError as e:
+            return ParsedAnswer(None, "code", e.message, list(e.violations))
+        return ParsedAnswer(tl, "code")
+    try:
+        data = extract_json(body)
+        ans = _GestureAnswer.model_validate(data)
+    except ValueError as e:
+        msg = str(e) if not isinstance(e, ValidationError) else "the JSON needs names, times and keys lists"
+        return ParsedAnswer(
+            None, "json", msg, [Violation(V.MISMATCHED_LISTS, f"{msg}; answer with names, times and keys")]
+        )
+    try:
+        tl = as_timeline({"names": ans.names, "times": ans.times, "keys": ans.keys}, ctx)
+    except MotionFormatError as e:
+        return ParsedAnswer(None, "json", e.message, list(e.violations))
+    return ParsedAnswer(tl, "json")
+
+
+def duration_violations(tl: Timeline, window: tuple[float, float]) -> list[Violation]:
+    d = tl.duration
+    lo, hi = window
+    if lo - 1e-9 <= d <= hi + 1e-9:
+        return []
+    where = "before" if d < lo else "after"
+    return [
+        Violation(
+            V.DURATION,
+            f"the last key is at {d:.4g} s, {where} the phrase's window [{lo:.4g}, {hi:.4g}] s; "
+            f"end the gesture inside it",
+            time=min(d, hi),
+            value=d,
+            limit=lo if d < lo else hi,
+        )
+    ]
+
+
+# -- backtrack helpers ----------------------------------------------------------------------------
+
+
+def _prefix(tl: Timeline, cut: float) -> Timeline | None:
+    tracks = []
+    for t in tl.tracks:
+        keep = t.times < cut - 1e-9
+        if keep.any():
+            h = None if t.handles is None else t.handles[keep]
+            tracks.append(Track(t.joint, t.times[keep], t.angles[keep], h))
+    return tl.replace(tracks=tuple(tracks)) if tracks else None
+
+
+def valid_prefix(
+    tl: Timeline, violations: list[Violation], window: tuple[float, float], ctx: VerifyContext
+) -> Timeline | None:
+    """The longest start of ``tl`` (keys before the first violation) that verifies on its own."""
+    if any(v.time is None for v in violations):
+        return None
+    cut = min([v.time for v in violations if v.time is not None] + [window[1]])
+    for _ in range(4):
+        pre = _prefix(tl, cut)
+        if pre is None:
+            return None
+        if not verify(pre, ctx):
+            return pre
+        cut = max(float(t.times[-1]) for t in pre.tracks)  # drop the last kept key and try again
+    return None
+
+
+def merge(prefix: Timeline, continuation: Timeline, kept_until: float) -> Timeline:
+    """The kept keys, then the continuation's keys after ``kept_until``."""
+    by_joint: dict[str, tuple[list[float], list[float]]] = {}
+    for t in prefix.tracks:
+        by_joint[t.joint] = (list(map(float, t.times)), list(map(float, t.angles)))
+    for t in continuation.tracks:
+        ts, ks = by_joint.setdefault(t.joint, ([], []))
+        for x, a in zip(t.times, t.angles, strict=True):
+            if x > kept_until + 1e-9:
+                ts.append(float(x))
+                ks.append(float(a))
+    names = [j for j, (ts, _) in by_joint.items() if ts]
+    return Timeline.from_naoqi(
+        names, [by_joint[j][0] for j in names], [by_joint[j][1] for j in names], body=prefix.body
+    )
+
+
+# -- the recovery policy --------------------------------------------------------------------------
+
+
+def choose_mode(attempts: list[GestureAttempt]) -> tuple[Mode, str]:
+    """Backtrack or from-scratch for the next attempt, from the violation log and retry history."""
+    last = attempts[-1]
+    prev = attempts[-2] if len(attempts) > 1 else None
+    if last.parse != "ok":
+        if prev is not None and prev.parse != "ok":
+            return "from_scratch", "the answer was unreadable twice in a row"
+        return "backtrack", f"unreadable answer ({last.parse_error}); re-asked with the parser's error"
+    kinds = {v.kind for v in last.violations}
+    hard = sorted(k.value for k in kinds & _HARD)
+    if hard:
+        return "from_scratch", f"the gesture breaks a hard constraint ({', '.join(hard)})"
+    pairs = {(v.kind, v.joint) for v in last.violations}
+    if len(pairs) > _MANY:
+        return "from_scratch", f"{len(pairs)} distinct problems are too many to patch locally"
+    if last.mode == "backtrack" and prev is not None:
+        again = sorted(k.value for k in kinds & {v.kind for v in prev.violations})
+        if again:
+            return "from_scratch", f"the same problems persisted after a backtrack ({', '.join(again)})"
+    listed = ", ".join(sorted(k.value for k in kinds))
+    return "backtrack", f"local problems ({listed}); kept the last valid pose"
+
+
+# -- the planner ----------------------------------------------------------------------------------
+
+
+@dataclass
+class GesturePlanner:
+    """Algorithm 1 for one segment at a time; holds what every segment shares."""
+
+    config: ResinConfig
+    llm: LLM | NoLLM
+    retriever: GestureRetriever
+    composer: Composer
+    cancel: CancelToken | None = None
+
+    def __post_init__(self) -> None:
+        self.vctx = VerifyContext.from_config(self.config)
+        body = self.vctx.body
+        self.joints = allowed_joints(body, self.vctx.forbidden)
+        self._joint_table = joint_table(body, self.joints)
+        self._coupling = head_coupling(body)
+        self._schema = gesture_schema(self.joints)
+
+    def window(self, target: float) -> tuple[float, float]:
+        tol = self.config.dialogue.duration_tolerance
+        lo = max(self.config.verifier.min_duration_s, target * (1 - tol))
+        return round(lo, 4), round(max(lo, target * (1 + tol)), 4)
+
+    def _context(self, segment: ReplySegment, hits: list[Retrieved], start: Mapping[str, float], target: float) -> dict:
+        return {
+            "format": self.config.dialogue.gesture_format,
+            "segment": {
+                "text": segment.text,
+                "emotion": segment.emotion.value,
+                "emotion_words": list(segment.emotion_words),
+                "valence": round(segment.valence, 1),
+                "arousal": round(segment.arousal, 1),
+            },
+            "examples": [example_view(h) for h in hits],
+            "joints": self._joint_table,
+            "head_coupling": self._coupling,
+            "forbidden": sorted(self.vctx.forbidden),
+            "max_acceleration": self.config.verifier.max_acceleration,
+            "style": style_for(segment.valence, segment.arousal),
+            "start_pose": {j: round(float(start[j]), 3) for j in self.joints},
+            "target_duration": round(target, 3),
+            "window": self.window(target),
+        }
+
+    def _retrieve(self, segment: ReplySegment, exclude: Collection[str]) -> list[Retrieved]:
+        k = self.config.dialogue.top_k
+        if k <= 0:
+            return []
+        return self.retriever.retrieve(
+            segment.text, segment.emotion.value, segment.valence, segment.arousal, k, exclude
+        )
+
+    def _revised(self, attempts: list[GestureAttempt], style: Style) -> dict[str, Any]:
+        bad: dict[str, int] = {}
+        for a in attempts:
+            for v in a.violations:
+                if v.joint:
+                    bad[v.joint] = bad.get(v.joint, 0) + 1
+        # a joint that kept breaking its limits is left out of the new design
+        joints = [j for j in self.joints if bad.get(j, 0) < 2] or self.joints
+        return {
+            "joints": joints,
+            "max_joints": min(6, len(joints)),
+            "max_keys": 4,
+            "min_gap": 0.3,
+            "amplitude": round(style.amplitude_rad * 0.6, 2),
+            "speed_pct": int(style.speed_pct * 0.6),
+        }
+
+    def plan(
+        self,
+        segment: ReplySegment,
+        previous_pose: Mapping[str, float] | None,
+        target_duration: float,
+    ) -> GesturePlan:
+        t_start = time.perf_counter()
+        body = self.vctx.body
+        start = body.posture("StandInit")
+        if previous_pose:
+            start.update({k: float(v) for k, v in previous_pose.items()})
+        ctx = self.vctx.with_previous(start)
+        window = self.window(target_duration)
+        attempts: list[GestureAttempt] = []
+        shown: set[str] = set()
+        base: Timeline | None = None  # the latest readable motion, which a backtrack continues
+        use_llm = not isinstance(self.llm, NoLLM)
+        last_hits: list[Retrieved] = []
+        for number in range(1, self.config.dialogue.max_attempts + 1 if use_llm else 1):
+            t0 = time.perf_counter()
+            if not attempts:
+                mode: Mode = "initial"
+                reason = "first attempt"
+            else:
+                mode, reason = choose_mode(attempts)
+            attempt = GestureAttempt(number, mode, reason=reason)
+            if mode == "backtrack":
+                hits = last_hits  # a local correction keeps the examples it was built on
+            else:
+                hits = self._retrieve(segment, shown if mode == "from_scratch" else ())
+                shown |= {h.gesture.id for h in hits}
+            last_hits = hits
+            attempt.examples = [ExampleRef(h.gesture.id, h.score, h.reason) for h in hits]
+            pctx = self._context(segment, hits, start, target_duration)
+            prefix: Timeline | None = None
+            if mode == "initial":
+                messages = render("gesture", **pctx)
+            elif mode == "backtrack":
+                last = attempts[-1]
+                if base is not None and last.parse == "ok":
+                    prefix = valid_prefix(base, last.violations, window, ctx)
+                kept = 0.0 if prefix is None else max(float(t.times[-1]) for t in prefix.tracks)
+                attempt.kept_until = kept
+                terminal = prefix.final_pose(start) if prefix is not None else start
+                kept_keys: dict[str, Any] = {}
+                if prefix is not None:
+                    n, ts, ks = prefix.to_naoqi("plain")
+                    kept_keys = {"names": n, "times": ts, "keys": [[round(a, 3) for a in k] for k in ks]}
+                problems = last.violations or []
+                lines = [v.message for v in problems[:10]] or [last.parse_error or "the answer was unreadable"]
+                messages = render(
+                    "backtrack",
+                    **pctx,
+                    violations=lines,
+                    kept_until=kept,
+                    kept_keys=kept_keys,
+                    terminal_pose={j: round(float(terminal[j]), 3) for j in self.joints},
+                )
+            else:
+                seen: list[str] = []
+                for a in attempts:
+                    for msg in [v.message for v in a.violations[:4]] or ([a.parse_error] if a.parse_error else []):
+                        if msg not in seen:
+                            seen.append(msg)
+                messages = render("scratch", **pctx, history=seen[:10], revised=self._revised(attempts, pctx["style"]))
+            overhead = time.perf_counter() - t0
+            schema = self._schema if self.config.dialogue.gesture_format == "json" else None
+            try:
+                result = self.llm.chat(
+                    messages, schema=schema, max_tokens=self.config.llm.max_tokens_gesture, cancel=self.cancel
+                )
+            except LLMCancelledError:
+                raise
+            except LLMError as e:
+                attempt.call = _call_record(self.llm, messages, None, str(e))
+                attempt.overhead_ms = overhead * 1000
+                attempts.append(attempt)
+                break  # the LLM cannot help now: the composer plans this segment
+            attempt.call = _call_record(self.llm, messages, result, None)
+            t1 = time.perf_counter()
+            parsed = parse_answer(result.text, ctx)
+            attempt.parse_format = parsed.format
+            if parsed.timeline is None:
+                attempt.parse = "failed"
+                attempt.parse_error = parsed.error
+                attempt.violations = parsed.violations
+            else:
+                attempt.parse = "ok"
+                tl = parsed.timeline
+                if prefix is not None and attempt.kept_until:
+                    try:
+                        tl = merge(prefix, tl, attempt.kept_until)
+                    except MotionFormatError as e:
+                        attempt.parse, attempt.parse_error, attempt.violations = "failed", e.message, e.violations
+                        tl = None
+                if tl is not None:
+                    attempt.violations = verify(tl, ctx) + duration_violations(tl, window)
+                    base = tl
+            attempt.overhead_ms = (overhead + time.perf_counter() - t1) * 1000
+            attempts.append(attempt)
+            if attempt.feasible and base is not None:
+                source = {"initial": "llm", "backtrack": "llm+backtrack", "from_scratch": "llm+from_scratch"}[mode]
+                return self._done(segment, base, target_duration, source, attempts, start, t_start)
+        return self._fallback(segment, start, ctx, window, target_duration, attempts, t_start)
+
+    def _fallback(
+        self,
+        segment: ReplySegment,
+        start: dict[str, float],
+        ctx: VerifyContext,
+        window: tuple[float, float],
+        target: float,
+        attempts: list[GestureAttempt],
+        t_start: float,
+    ) -> GesturePlan:
+        t0 = time.perf_counter()
+        why = (
+            "no LLM is configured"
+            if not attempts
+            else ("the LLM failed" if attempts[-1].call and attempts[-1].call.error else "attempts ran out")
+        )
+        attempt = GestureAttempt(len(attempts) + 1, "composer", reason=f"{why}: the offline composer plans it")
+        tl = self.composer.plan(segment, start, target)
+        attempt.parse = "ok"
+        attempt.parse_format = self.composer.name
+        attempt.violations = verify(tl, ctx) + duration_violations(tl, window)
+        attempt.overhead_ms = (time.perf_counter() - t0) * 1000
+        attempts.append(attempt)
+        if attempt.feasible:
+            return self._done(segment, tl, target, "composer", attempts, start, t_start)
+        t1 = time.perf_counter()
+        fixed = repair(tl, attempt.violations, ctx)
+        after = verify(fixed.timeline, ctx)
+        rep = GestureAttempt(
+            len(attempts) + 1, "repair", reason="the composer's plan did not verify; safe repair", parse="ok"
+        )
+        rep.parse_format = "repair"
+        rep.violations = after
+        rep.overhead_ms = (time.perf_counter() - t1) * 1000
+        attempts.append(rep)
+        if after:
+            raise AssertionError(f"repair left violations: {after[0].message}")
+        plan = self._done(segment, fixed.timeline, target, "composer+repair", attempts, start, t_start)
+        plan.repairs = list(fixed.repairs)
+        return plan
+
+    def _done(
+        self,
+        segment: ReplySegment,
+        tl: Timeline,
+        target: float,
+        source: str,
+        attempts: list[GestureAttempt],
+        start: dict[str, float],
+        t_start: float,
+    ) -> GesturePlan:
+        own = {j: float(start[j]) for j in tl.names}
+        return GesturePlan(
+            segment_index=segment.index,
+            timeline=tl.replace(start_pose=own),
+            target_duration=target,
+            source=source,  # type: ignore[arg-type]
+            attempts=attempts,
+            start_pose=dict(start),
+            planning_s=time.perf_counter() - t_start,
+        )
+
+
+def plan_gestures(
+    segment: ReplySegment,
+    previous_pose: Mapping[str, float] | None,
+    target_duration: float,
+    config: ResinConfig | None = None,
+    llm: LLM | NoLLM | None = None,
+    retriever: GestureRetriever | None = None,
+    composer: Composer | None = None,
+    cancel: CancelToken | None = None,
+) -> GesturePlan:
+    """Algorithm 1 for one segment (builds a planner; keep a GesturePlanner for a whole turn)."""
+    return make_planner(config, llm, retriever, composer, cancel).plan(segment, previous_pose, target_duration)
+
+
+def make_planner(
+    config: ResinConfig | None = None,
+    llm: LLM | NoLLM | None = None,
+    retriever: GestureRetriever | None = None,
+    composer: Composer | None = None,
+    cancel: CancelToken | None = None,
+) -> GesturePlanner:
+    from resinhr.dialogue.llm import make_llm
+    from resinhr.dialogue.retrieval import make_retriever
+
+    config = config or load_config()
+    llm = llm if llm is not None else make_llm(config.llm)
+    retriever = retriever or make_retriever(config.dialogue.retriever)
+    composer = composer or RetrievalComposer(retriever)
+    return GesturePlanner(config, llm, retriever, composer, cancel)

@@ -1,0 +1,258 @@
+"""A whole turn's plan, pipelined: segments come out as soon as each is ready.
+
+``plan_turn`` is an async generator. Channel 1 streams; as soon as the first complete segment
+object has arrived in the stream, its gesture planning starts while the rest of the reply is still
+being written (an HTTP server runs both calls at once; the embedded model takes them in turn).
+Segment i+1's gestures need segment i's final pose, so channel 2 runs in segment order, but each
+segment is handed on the moment it is ready, so the caller can speak segment i while i+1 is
+planned. ``time_to_first_segment_s`` on each PlannedSegment is measured from the call.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import threading
+import time
+from collections.abc import AsyncIterator, Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from pydantic import ValidationError
+
+from resinhr.core.config import ResinConfig, load_config
+from resinhr.core.turn import UserTurn
+from resinhr.dialogue.gestures import Composer, GesturePlanner, make_planner
+from resinhr.dialogue.llm import LLM, CancelToken, NoLLM
+from resinhr.dialogue.reply import Conversation, plan_reply, segments_from_model
+from resinhr.dialogue.retrieval import GestureRetriever
+from resinhr.dialogue.types import GesturePlan, PlannedSegment, Reply, ReplyModel, ReplySegment, SegmentModel
+
+
+class SegmentScanner:
+    """Finds complete objects of the ``segments`` array in a JSON answer that is still streaming."""
+
+    def __init__(self) -> None:
+        self.text = ""
+        self._pos = 0
+        self._in_array = False
+        self._depth = 0
+        self._obj_start = -1
+        self._in_str = False
+        self._esc = False
+        self.objects: list[str] = []
+
+    def feed(self, piece: str) -> list[str]:
+        self.text += piece
+        found: list[str] = []
+        t = self.text
+        while self._pos < len(t):
+            c = t[self._pos]
+            if not self._in_array:
+                # the array after "segments": ; the key itself may arrive split across pieces
+                k = t.find('"segments"', max(0, self._pos - 10))
+                if k < 0:
+                    self._pos = max(self._pos, len(t) - 10)
+                    break
+                b = t.find("[", k)
+                if b < 0:
+                    break
+                self._in_array = True
+                self._pos = b + 1
+                continue
+            if self._in_str:
+                if self._esc:
+                    self._esc = False
+                elif c == "\\":
+                    self._esc = True
+                elif c == '"':
+                    self._in_str = False
+            elif c == '"':
+                self._in_str = True
+            elif c == "{":
+                if self._depth == 0:
+                    self._obj_start = self._pos
+                self._depth += 1
+            elif c == "}":
+                self._depth -= 1
+                if self._depth == 0 and self._obj_start >= 0:
+                    found.append(t[self._obj_start : self._pos + 1])
+                    self._obj_start = -1
+            self._pos += 1
+        self.objects += found
+        return found
+
+
+def early_segment(obj_text: str, voice: str) -> ReplySegment | None:
+    """The first segment from its streamed JSON object, if it validates on its own."""
+    try:
+        seg = SegmentModel.model_validate(json.loads(obj_text))
+    except (ValueError, ValidationError):
+        return None
+    return segments_from_model(ReplyModel(segments=[seg]), voice)[0]
+
+
+def default_durations(config: ResinConfig) -> Callable[[ReplySegment], float]:
+    from resinhr.speech import duration_model
+
+    model = duration_model(config.speech)
+    return lambda seg: float(model.predict(seg.text, seg.voice))
+
+
+@dataclass
+class TurnPlan:
+    """Everything planned for one turn (``plan_turn_sync``)."""
+
+    reply: Reply
+    segments: list[PlannedSegment] = field(default_factory=list)
+    time_to_first_segment_s: float | None = None
+    total_s: float = 0.0
+    early_start: bool = False  # the first gesture was planned while the reply was still streaming
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "reply": self.reply.to_dict(),
+            "segments": [s.to_dict() for s in self.segments],
+            "time_to_first_segment_s": None
+            if self.time_to_first_segment_s is None
+            else round(self.time_to_first_segment_s, 4),
+            "total_s": round(self.total_s, 4),
+            "early_start": self.early_start,
+        }
+
+
+async def plan_turn(
+    user_turn: UserTurn | None,
+    history: Conversation | None = None,
+    config: ResinConfig | None = None,
+    *,
+    llm: LLM | NoLLM | None = None,
+    retriever: GestureRetriever | None = None,
+    composer: Composer | None = None,
+    reply: Reply | None = None,
+    durations: Callable[[ReplySegment], float] | None = None,
+    previous_pose: Mapping[str, float] | None = None,
+    cancel: CancelToken | None = None,
+    planner: GesturePlanner | None = None,
+) -> AsyncIterator[PlannedSegment]:
+    """Yield each segment, with its verified gesture, as soon as it is ready.
+
+    ``reply`` given (llm = none, or a line chosen elsewhere) skips channel 1. The first yielded
+    item's ``reply`` attribute is the whole Reply.
+    """
+    t0 = time.perf_counter()
+    config = config or load_config()
+    planner = planner or make_planner(config, llm, retriever, composer, cancel)
+    durations = durations or default_durations(config)
+    loop = asyncio.get_running_loop()
+    early: asyncio.Future[GesturePlan] | None = None
+    early_seg: ReplySegment | None = None
+
+    if reply is None:
+        if user_turn is None:
+            raise ValueError("plan_turn needs a user turn or a given reply")
+        scanner = SegmentScanner()
+        started = threading.Event()
+
+        if not getattr(planner.llm, "parallel_calls", True):
+            started.set()  # one model, one call at a time: an early start would only queue
+
+        def on_token(piece: str) -> None:
+            nonlocal early, early_seg
+            if started.is_set():
+                return
+            for obj in scanner.feed(piece):
+                seg = early_segment(obj, config.speech.voice)
+                if seg is not None:
+                    started.set()
+                    early_seg = seg
+                    # runs on the loop's executor while this thread keeps streaming the reply
+                    early = asyncio.run_coroutine_threadsafe(
+                        asyncio.to_thread(planner.plan, seg, previous_pose, durations(seg)), loop
+                    )  # type: ignore[assignment]
+                    return
+
+        reply = await asyncio.to_thread(_reply_streaming, user_turn, history, config, planner.llm, cancel, on_token)
+    assert reply is not None
+    pose = dict(previous_pose) if previous_pose else None
+    first = True
+    for seg in reply.segments:
+        if cancel is not None and cancel.cancelled:
+            return
+        plan: GesturePlan | None = None
+        if first and early is not None and early_seg is not None and _same(early_seg, seg):
+            plan = await asyncio.wrap_future(early)  # type: ignore[arg-type]
+        elif first and early is not None:
+            await asyncio.wrap_future(early)  # type: ignore[arg-type]  # a stale guess: finish, discard
+        if plan is None:
+            plan = await asyncio.to_thread(planner.plan, seg, pose, durations(seg))
+        pose = plan.final_pose
+        reused = first and early is not None and _same(early_seg, seg)
+        item = PlannedSegment(seg, plan, time.perf_counter() - t0, reply, reused)
+        first = False
+        yield item
+
+
+def _same(a: ReplySegment | None, b: ReplySegment) -> bool:
+    return (
+        a is not None
+        and a.text == b.text
+        and a.emotion == b.emotion
+        and a.valence == b.valence
+        and a.arousal == b.arousal
+    )
+
+
+def _reply_streaming(
+    turn: UserTurn,
+    history: Conversation | None,
+    config: ResinConfig,
+    llm: LLM | NoLLM,
+    cancel: CancelToken | None,
+    on_token: Callable[[str], None],
+) -> Reply:
+    return plan_reply(turn, history, config, _Tap(llm, on_token) if not isinstance(llm, NoLLM) else llm, cancel)
+
+
+class _Tap:
+    """Passes an LLM through, copying the first call's tokens to ``on_token``."""
+
+    def __init__(self, llm: LLM, on_token: Callable[[str], None]) -> None:
+        self._llm = llm
+        self._on_token = on_token
+        self._calls = 0
+        self.name = llm.name
+        self.model = llm.model
+
+    def chat(self, messages: Any, **kw: Any) -> Any:
+        self._calls += 1
+        if self._calls == 1:
+            kw["on_token"] = self._on_token
+        return self._llm.chat(messages, **kw)
+
+    def stream(self, messages: Any, **kw: Any) -> Any:
+        return self._llm.stream(messages, **kw)
+
+
+def plan_turn_sync(
+    user_turn: UserTurn | None,
+    history: Conversation | None = None,
+    config: ResinConfig | None = None,
+    **kw: Any,
+) -> TurnPlan:
+    """``plan_turn`` run to the end, for the CLI and tests."""
+
+    async def run() -> TurnPlan:
+        t0 = time.perf_counter()
+        out: TurnPlan | None = None
+        async for item in plan_turn(user_turn, history, config, **kw):
+            if out is None:
+                assert item.reply is not None
+                out = TurnPlan(item.reply, time_to_first_segment_s=time.perf_counter() - t0)
+                out.early_start = item.early_start
+            out.segments.append(item)
+        assert out is not None
+        out.total_s = time.perf_counter() - t0
+        return out
+
+    return asyncio.run(run())
