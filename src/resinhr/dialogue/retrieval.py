@@ -15,7 +15,7 @@ from collections.abc import Collection
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
-from resinhr.motion.library import Gesture, GestureLibrary, default_library
+from resinhr.motion.library import CATEGORIES, Gesture, GestureLibrary, default_library
 
 _WORD = re.compile(r"[a-z']+")
 _STOP = frozenset(
@@ -64,6 +64,7 @@ _STOP = frozenset(
         "really",
     ]
 )
+_SHOWN = tuple(c for c in CATEGORIES if c != "rest")
 
 
 @dataclass(frozen=True)
@@ -176,7 +177,8 @@ class MotionRetrieverAdapter:
         if k <= 0:
             return []
         emo = emotion if emotion and emotion.upper() != "UNKNOWN" else None
-        res = self._r.search(text, k, emo, valence, arousal, exclude=tuple(exclude))
+        # rest poses are what a gesture returns to, not examples of one
+        res = self._r.search(text, k, emo, valence, arousal, categories=_SHOWN, exclude=tuple(exclude))
         return [Retrieved(h.gesture, float(h.score), "; ".join(h.reasons)) for h in res.hits]
 
 

@@ -81,14 +81,21 @@ def reply_schema(max_segments: int = 6) -> dict[str, Any]:
     }
 
 
-def gesture_schema(joints: list[str]) -> dict[str, Any]:
+def gesture_schema(joints: list[str], max_keys: int = 10) -> dict[str, Any]:
     """The motion JSON a gesture answer must hold: NAOqi's triple with plain angles."""
+    row = {"type": "array", "items": {"type": "number"}, "minItems": 1, "maxItems": max_keys}
     return {
         "type": "object",
         "properties": {
-            "names": {"type": "array", "items": {"type": "string", "enum": joints}, "minItems": 1},
-            "times": {"type": "array", "items": {"type": "array", "items": {"type": "number"}, "minItems": 1}},
-            "keys": {"type": "array", "items": {"type": "array", "items": {"type": "number"}, "minItems": 1}},
+            "names": {
+                "type": "array",
+                "items": {"type": "string", "enum": joints},
+                "minItems": 1,
+                "maxItems": len(joints),
+            },
+            # bounded lists keep a grammar-constrained small model from looping until max_tokens
+            "times": {"type": "array", "items": row, "minItems": 1, "maxItems": len(joints)},
+            "keys": {"type": "array", "items": row, "minItems": 1, "maxItems": len(joints)},
         },
         "required": ["names", "times", "keys"],
     }
