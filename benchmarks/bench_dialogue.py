@@ -26,7 +26,7 @@ from resinhr.core.config import load_config
 from resinhr.core.speech import Emotion
 from resinhr.core.turn import Emotion as TurnEmotion
 from resinhr.core.turn import UserTurn
-from resinhr.dialogue import LexicalRetriever, ReplySegment, make_planner, plan_turn_sync
+from resinhr.dialogue import ReplySegment, make_planner, make_retriever, plan_turn_sync
 from resinhr.dialogue.gestures import fit_gesture
 from resinhr.dialogue.llm import ChatResult
 from resinhr.motion.library import default_library
@@ -55,7 +55,7 @@ def overhead(retriever_backend: str) -> dict[str, float] | None:
     tl = fit_gesture(lib.get("beat_both_palms_up"), 2.0)
     n, t, k = tl.to_naoqi("plain")
     llm = CannedLLM(json.dumps({"names": n, "times": t, "keys": k}))
-    retriever = LexicalRetriever(lib) if retriever_backend == "lexical" else None
+    retriever = make_retriever(retriever_backend, lib)
     try:
         planner = make_planner(cfg, llm, retriever)
     except Exception as e:  # the embedding model may be missing
@@ -96,7 +96,7 @@ def embedded(runs: int) -> None:
     )
     turn = UserTurn("I finally passed my driving test!", (), "en", TurnEmotion.HAPPY, 0.8, 7.0, 6.0, 1.8, 0.1, 1.9,
                     2.0, None, "bench")  # fmt: skip
-    retriever = LexicalRetriever(default_library())
+    retriever = make_retriever("lexical")
     firsts, totals, modes, sources, ok = [], [], [], [], 0
     for _ in range(runs):
         try:

@@ -19,10 +19,10 @@ from resinhr.core.turn import Emotion as TurnEmotion
 from resinhr.core.turn import UserTurn
 from resinhr.dialogue import (
     CancelToken,
-    LexicalRetriever,
     ReplySegment,
     make_llm,
     make_planner,
+    make_retriever,
     plan_reply,
     plan_turn_sync,
 )
@@ -43,7 +43,7 @@ def server():
 
 @pytest.fixture(scope="module")
 def retriever():
-    return LexicalRetriever(default_library())
+    return make_retriever("lexical")
 
 
 def config_for(server, **llm):

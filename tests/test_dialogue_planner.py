@@ -17,12 +17,12 @@ from resinhr.dialogue import (
     PROMPTS,
     Conversation,
     GestureAttempt,
-    LexicalRetriever,
     NoLLM,
     ReplySegment,
     choose_mode,
     given_reply,
     make_planner,
+    make_retriever,
     parse_answer,
     plan_reply,
     plan_turn_sync,
@@ -47,7 +47,7 @@ def cfg():
 
 @pytest.fixture(scope="module")
 def retriever():
-    return LexicalRetriever(default_library())
+    return make_retriever("lexical")
 
 
 def seg(text="I am so sorry to hear that.", emo=Emotion.SAD, v=-6.0, a=-4.0, i=0):

@@ -28,7 +28,6 @@ from resinhr.robot import fastcheck
 from resinhr.robot.balance import TOTAL_MASS, center_of_mass
 from resinhr.robot.render import render_poses
 
-
 USER_LINE = "I finally passed my driving test today, I am so happy!"
 ROBOT_LINE = "That is wonderful news! Congratulations, you worked so hard for it."
 

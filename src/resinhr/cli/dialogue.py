@@ -206,7 +206,7 @@ def sample_messages(name: str, config: ResinConfig) -> list[dict[str, str]]:
     from resinhr.dialogue.llm import NoLLM
     from resinhr.dialogue.prompts import render
     from resinhr.dialogue.reply import reply_messages
-    from resinhr.dialogue.retrieval import LexicalRetriever
+    from resinhr.dialogue.retrieval import make_retriever
     from resinhr.dialogue.types import ReplySegment
     from resinhr.speech.prosody import prosody_for
 
@@ -217,7 +217,7 @@ def sample_messages(name: str, config: ResinConfig) -> list[dict[str, str]]:
     if name == "reply":
         return reply_messages(turn, None, config)
     seg = ReplySegment(0, "That sounds like a nice scene.", Emotion.HAPPY, 7.0, 5.0, prosody_for("HAPPY", 7, 5))
-    planner = make_planner(config, NoLLM(), LexicalRetriever())
+    planner = make_planner(config, NoLLM(), make_retriever("lexical"))
     hits = planner._retrieve(seg, ())
     ctx = planner._context(seg, hits, planner.vctx.body.posture("StandInit"), 1.51)
     if name == "gesture":

@@ -10,7 +10,7 @@ embedded llama.cpp, or none. Nothing here knows how a robot is reached.
 from resinhr.dialogue.gestures import (
     Composer,
     GesturePlanner,
-    RetrievalComposer,
+    OfflineComposer,
     choose_mode,
     make_planner,
     parse_answer,
@@ -20,7 +20,7 @@ from resinhr.dialogue.gestures import (
 from resinhr.dialogue.llm import LLM, CancelToken, ChatResult, NoLLM, make_llm
 from resinhr.dialogue.prompts import PROMPTS, render
 from resinhr.dialogue.reply import Conversation, given_reply, plan_reply, split_phrases
-from resinhr.dialogue.retrieval import GestureRetriever, LexicalRetriever, Retrieved, make_retriever
+from resinhr.dialogue.retrieval import GestureRetriever, MotionRetriever, Retrieved, make_retriever
 from resinhr.dialogue.turn import TurnPlan, plan_turn, plan_turn_sync
 from resinhr.dialogue.types import (
     GestureAttempt,
@@ -43,12 +43,12 @@ __all__ = [
     "GesturePlanner",
     "GestureRetriever",
     "LLMCall",
-    "LexicalRetriever",
+    "MotionRetriever",
     "NoLLM",
+    "OfflineComposer",
     "PlannedSegment",
     "Reply",
     "ReplySegment",
-    "RetrievalComposer",
     "Retrieved",
     "TurnPlan",
     "choose_mode",

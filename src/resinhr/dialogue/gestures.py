@@ -36,12 +36,15 @@ from pydantic import BaseModel, ConfigDict, ValidationError
 
 from resinhr.core.config import ResinConfig, load_config
 from resinhr.core.errors import LLMCancelledError, LLMError, MotionFormatError
-from resinhr.core.violations import Violation, ViolationKind
+from resinhr.core.violations import Repair, Violation, ViolationKind
 from resinhr.dialogue.llm import LLM, CancelToken, NoLLM
 from resinhr.dialogue.prompts import render
 from resinhr.dialogue.reply import _call_record, extract_json
 from resinhr.dialogue.retrieval import GestureRetriever, Retrieved
 from resinhr.dialogue.types import ExampleRef, GestureAttempt, GesturePlan, Mode, ReplySegment, gesture_schema
+from resinhr.motion.composer import Composer as MotionComposer
+from resinhr.motion.composer import ComposerOptions
+from resinhr.motion.composer import Segment as ComposerSegment
 from resinhr.motion.formats.choregraphe import parse_choregraphe
 from resinhr.motion.library import GESTURE_JOINTS, Gesture
 from resinhr.motion.repair import repair
@@ -58,30 +61,43 @@ _FENCE = re.compile(r"```(?:json|python|py)?\s*\n?(.*?)```", re.S | re.I)
 # -- the offline composer (what the planner falls back to) ----------------------------------------
 
 
+@dataclass
+class Composed:
+    """The composer's plan for a segment and its provenance."""
+
+    timeline: Timeline
+    notes: list[str] = field(default_factory=list)
+    repairs: list[Repair] = field(default_factory=list)
+
+
 @runtime_checkable
 class Composer(Protocol):
     name: str
 
-    def plan(self, segment: ReplySegment, previous_pose: Mapping[str, float], duration: float) -> Timeline: ...
+    def plan(self, segment: ReplySegment, previous_pose: Mapping[str, float], duration: float) -> Composed: ...
 
 
-class RetrievalComposer:
-    """Interim offline composer: the best-fitting library gesture, time-scaled to the phrase.
+class OfflineComposer:
+    """``resinhr.motion.composer.Composer`` (library gestures chained and modulated by emotion)
+    behind the planner's protocol."""
 
-    The motion package's composer replaces this once it lands; the planner only needs ``plan``.
-    """
+    name = "offline-composer"
 
-    name = "retrieval-composer"
+    def __init__(self, composer: MotionComposer) -> None:
+        self.composer = composer
 
-    def __init__(self, retriever: GestureRetriever, body: NaoBody | None = None) -> None:
-        self.retriever = retriever
-        self.body = body
-
-    def plan(self, segment: ReplySegment, previous_pose: Mapping[str, float], duration: float) -> Timeline:
-        hits = self.retriever.retrieve(segment.text, segment.emotion.value, segment.valence, segment.arousal, 1)
-        if not hits:
-            return Timeline.hold(previous_pose, duration, sorted(GESTURE_JOINTS & set(previous_pose)))
-        return fit_gesture(hits[0].gesture, duration, self.body)
+    def plan(self, segment: ReplySegment, previous_pose: Mapping[str, float], duration: float) -> Composed:
+        seg = ComposerSegment(
+            segment.text,
+            duration,
+            segment.emotion.value,
+            segment.valence,
+            segment.arousal,
+            previous_pose=dict(previous_pose),
+        )
+        c = self.composer.compose(seg)
+        notes = [f"gestures {', '.join(c.gesture_ids) or '(none)'}", *c.attempts]
+        return Composed(c.timeline, notes, list(c.repairs))
 
 
 def fit_gesture(gesture: Gesture, duration: float, body: NaoBody | None = None) -> Timeline:
@@ -498,14 +514,20 @@ class GesturePlanner:
             else ("the LLM failed" if attempts[-1].call and attempts[-1].call.error else "attempts ran out")
         )
         attempt = GestureAttempt(len(attempts) + 1, "composer", reason=f"{why}: the offline composer plans it")
-        tl = self.composer.plan(segment, start, target)
+        composed = self.composer.plan(segment, start, target)
+        tl = composed.timeline
         attempt.parse = "ok"
         attempt.parse_format = self.composer.name
-        attempt.violations = verify(tl, ctx) + duration_violations(tl, window)
+        attempt.notes = composed.notes
+        # the composer keeps its output feasible; the timing window is the LLM's contract, not its own
+        attempt.violations = verify(tl, ctx)
         attempt.overhead_ms = (time.perf_counter() - t0) * 1000
         attempts.append(attempt)
         if attempt.feasible:
-            return self._done(segment, tl, target, "composer", attempts, start, t_start)
+            source = "composer+repair" if composed.repairs else "composer"
+            plan = self._done(segment, tl, target, source, attempts, start, t_start)
+            plan.repairs = list(composed.repairs)
+            return plan
         t1 = time.perf_counter()
         fixed = repair(tl, attempt.violations, ctx)
         after = verify(fixed.timeline, ctx)
@@ -571,5 +593,10 @@ def make_planner(
     config = config or load_config()
     llm = llm if llm is not None else make_llm(config.llm)
     retriever = retriever or make_retriever(config.dialogue.retriever)
-    composer = composer or RetrievalComposer(retriever)
+    if composer is None:
+        shared = getattr(retriever, "retriever", None)
+        options = ComposerOptions(k=max(1, config.dialogue.top_k))
+        composer = OfflineComposer(
+            MotionComposer(retriever=shared, options=options, context=VerifyContext.from_config(config))
+        )
     return GesturePlanner(config, llm, retriever, composer, cancel)

@@ -204,6 +204,7 @@ class GestureAttempt:
     violations: list[Violation] = field(default_factory=list)
     kept_until: float | None = None  # backtrack: the time up to which the previous keys were kept
     reason: str = ""  # why this mode was chosen
+    notes: list[str] = field(default_factory=list)  # the composer's own provenance
     overhead_ms: float = 0.0  # retrieval + prompt build + parse + verify, LLM time excluded
 
     @property
@@ -223,6 +224,7 @@ class GestureAttempt:
             "violations": [v.to_dict() for v in self.violations],
             "feasible": self.feasible,
             "kept_until": self.kept_until,
+            "notes": self.notes,
             "overhead_ms": round(self.overhead_ms, 3),
         }
 
