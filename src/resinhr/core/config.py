@@ -48,6 +48,17 @@ class RobotConfig(_Section):
         description="fraction of the smaller of the URDF and V6-derived no-load speeds a plan may use",
     )
     motion_cycle_s: float = Field(0.02, gt=0.0, le=0.1, description="ALMotion's control period")
+    backend: Literal["sim", "naoqi"] = Field("sim", description="robot backend: the simulator or a NAO over qi")
+    naoqi_url: str = Field("tcp://127.0.0.1:9559", description="NAOqi endpoint for backend = naoqi")
+    connect_timeout_s: float = Field(5.0, gt=0.0, description="longest wait for the robot's qi session")
+    servo_speed_factor: float = Field(
+        1.0,
+        gt=0.0,
+        le=1.0,
+        description="simulated servos' top speed as a fraction of the no-load speed (below 1: a loaded motor)",
+    )
+    servo_lag_s: float = Field(0.0, ge=0.0, le=1.0, description="simulated servos' first-order lag (0: none)")
+    play_audio: bool = Field(False, description="the simulator plays the speech on the speakers (sounddevice)")
 
 
 class VerifierConfig(_Section):
@@ -282,6 +293,40 @@ class DialogueConfig(_Section):
     persona: str = Field("a friendly, attentive NAO robot", min_length=1, description="who the reply channel speaks as")
 
 
+class TimingConfig(_Section):
+    """Alignment (T = β·T̂, phase weights, primitives) and the run-time SyncMonitor."""
+
+    beta_arousal: float = Field(
+        -0.06, le=0.0, description="β change per 10 units of arousal (≤ 0: aroused speech, crisper gestures)"
+    )
+    beta_rate: float = Field(-0.2, le=0.0, description="β change per unit of speech rate above 1 (≤ 0)")
+    beta_min: float = Field(0.9, ge=0.5, le=1.0, description="lower bound of β")
+    beta_max: float = Field(1.1, ge=1.0, le=2.0, description="upper bound of β")
+    primitive: Literal["minimum_jerk", "cubic", "bezier"] = Field(
+        "bezier",
+        description="trajectory primitive between keyframes (bezier: lowest jerk at the motion cycle, measured)",
+    )
+    subdivisions: int = Field(3, ge=1, le=8, description="Bezier pieces per key interval for minimum_jerk")
+    preparation_syllables: float = Field(2.0, gt=0.0, description="speech a preparation phase covers")
+    stroke_syllables: float = Field(1.0, gt=0.0, description="speech a stroke covers before its apex")
+    retraction_syllables: float = Field(2.5, gt=0.0, description="speech a retraction phase covers")
+    min_amplitude: float = Field(
+        0.4, gt=0.0, le=1.0, description="smallest share of a gesture's excursion kept when speech leaves no time"
+    )
+    min_hold_s: float = Field(0.06, ge=0.0, description="shortest post-stroke hold kept when gestures crowd")
+    epsilon_s: float = Field(0.04, gt=0.0, description="e_sync above which the monitor degrades (ε)")
+    epsilon_large_s: float = Field(
+        0.3, gt=0.0, description="drift above which remaining motion is simplified instead of resynchronized"
+    )
+    silence_timeout_s: float = Field(0.6, gt=0.0, description="no speech event this long past due: speech stalled")
+    clock_jump_s: float = Field(0.1, gt=0.0, description="clock/robot disagreement read as a clock jump")
+    switch_velocity: float = Field(
+        0.4, gt=0.0, description="rad/s a joint may move at the instant a new timeline takes over"
+    )
+    simplify_amplitude: float = Field(0.5, gt=0.0, le=1.0, description="share of each stroke's excursion kept")
+    min_rest_s: float = Field(0.6, gt=0.0, description="shortest return to rest")
+
+
 class ResinConfig(_Section):
     robot: RobotConfig = RobotConfig()
     verifier: VerifierConfig = VerifierConfig()
@@ -289,6 +334,7 @@ class ResinConfig(_Section):
     perception: PerceptionConfig = PerceptionConfig()
     llm: LLMConfig = LLMConfig()
     dialogue: DialogueConfig = DialogueConfig()
+    timing: TimingConfig = TimingConfig()
 
 
 def default_config_path() -> Path:

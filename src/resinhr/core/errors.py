@@ -86,3 +86,22 @@ class LLMCancelledError(LLMError):
 
 class LLMResponseError(LLMError):
     """The LLM answered, but not in the required form, even after being re-asked."""
+
+
+class RobotConnectionError(ResinError):
+    """A robot cannot be reached, or its connection was lost while it was in use."""
+
+
+class UnsafeMotionError(ResinError):
+    """The final safety gate rejected a motion: nothing was sent to the robot.
+
+    ``violations`` lists every reason the verifier gave.
+    """
+
+    def __init__(self, message: str, hint: str | None = None, violations: Sequence[Violation] = ()) -> None:
+        super().__init__(message, hint)
+        self.violations = list(violations)
+
+
+class TimingError(ResinError):
+    """Gestures cannot be aligned to speech: a bad gesture plan, an anchor word that is not spoken."""
