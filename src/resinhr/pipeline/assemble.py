@@ -1,0 +1,258 @@
+"""Joining the tiers: a planned gesture onto its actual speech, and segments into one turn.
+
+- ``gestures_from_timeline``: the dialogue planner writes a segment's gesture as a keyframe
+  Timeline for the *predicted* duration; ``resinhr.timing.align`` wants gestures as phases tied to
+  words. Keys are grouped into gestures between the moments the motion is back near its rest pose;
+  each gesture's stroke is its key farthest from rest, anchored to the word whose onset is nearest
+  the stroke's planned time (scaled from the predicted onto the actual duration).
+- ``concat_timelines`` / ``concat_clips``: the turn's timeline and speech, absolute from the
+  utterance start. Segment i+1 starts where segment i ends (the later of its speech and motion end),
+  so speech gets silence where a motion runs over; every joint any segment moves is in every
+  segment (held where it does not move), and each junction's handles are the ones segment i+1 was
+  planned with, so the joined curve is the one each segment was verified as.
+- ``turn_aligned``: the whole turn as one AlignedSegment, so one SyncMonitor can follow the whole
+  performance.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from resinhr.core.speech import SpeechClip, WordTiming
+from resinhr.motion.keys import TIME_DECIMALS
+from resinhr.motion.timeline import Timeline, Track
+from resinhr.timing.align import AlignedSegment, Anchor, ScheduledKey
+from resinhr.timing.plan import Gesture, GesturePhase, SegmentGestures
+
+#: a key within this much (rad, every joint) of the rest pose ends a gesture
+REST_TOLERANCE = 0.05
+#: a gesture whose farthest key is this close to rest is no gesture (noise, a hold)
+MIN_EXCURSION = 0.03
+
+
+def gestures_from_timeline(
+    tl: Timeline,
+    start_pose: Mapping[str, float],
+    clip: SpeechClip,
+    planned_duration: float,
+) -> SegmentGestures | None:
+    """The planned keyframes as gestures for ``align``; None when there is nothing to anchor."""
+    if not tl.tracks or not clip.words:
+        return None
+    times = np.unique(np.concatenate([t.times for t in tl.tracks]))
+    samp = tl.sample(times=times, start_pose=start_pose)
+    names = samp.names
+    rest_vec = np.array([float(start_pose[n]) for n in names])
+    dist = np.abs(samp.q - rest_vec[None, :]).max(axis=1)
+    groups: list[list[int]] = []
+    cur: list[int] = []
+    for i, d in enumerate(dist):
+        if d > REST_TOLERANCE:
+            cur.append(i)
+        elif cur:
+            groups.append(cur)
+            cur = []
+    if cur:
+        groups.append(cur)
+    scale = clip.duration / planned_duration if planned_duration > 0 else 1.0
+    onsets = np.array([w.start for w in clip.words])
+    used: set[int] = set()
+    gestures: list[Gesture] = []
+    last_word = -1
+    for g in groups:
+        stroke = max(g, key=lambda i: dist[i])
+        if dist[stroke] < MIN_EXCURSION:
+            continue
+        t = float(times[stroke]) * scale
+        order = np.argsort(np.abs(onsets - t))
+        # anchors must follow speaking order and stay distinct
+        word = next((int(w) for w in order if int(w) > last_word and int(w) not in used), None)
+        if word is None:
+            continue
+        used.add(word)
+        last_word = word
+        pose = [samp.pose_at(i) for i in g]
+        k = g.index(stroke)
+        phases = []
+        if k > 0:
+            phases.append(GesturePhase("preparation", tuple(pose[:k])))
+        phases.append(GesturePhase("stroke", (pose[k],)))
+        if k + 1 < len(g):
+            phases.append(GesturePhase("retraction", tuple(pose[k + 1 :])))
+        gestures.append(Gesture(f"g{len(gestures)}", tuple(phases), word))
+    if not gestures:
+        return None
+    final = tl.final_pose(start_pose)
+    return SegmentGestures(tuple(gestures), rest_pose={n: final[n] for n in names})
+
+
+def time_scaled(tl: Timeline, factor: float) -> Timeline:
+    """``tl`` stretched in time by ``factor`` (handles' dt with it), for a plan without strokes."""
+    tracks = []
+    for t in tl.tracks:
+        h = None
+        if t.handles is not None:
+            h = t.handles.copy()
+            h[:, 0] *= factor
+            h[:, 2] *= factor
+        tracks.append(Track(t.joint, np.round(t.times * factor, TIME_DECIMALS), t.angles.copy(), h))
+    return tl.replace(tracks=tuple(tracks))
+
+
+def _explicit(tl: Timeline, start_pose: Mapping[str, float], joint: str) -> tuple[np.ndarray, np.ndarray]:
+    """(times, handles (n+1, 4) incl. the t = 0 point) of ``joint`` as ``tl`` draws it."""
+    tr = tl.track(joint)
+    h = tl.handles_for(tr, float(start_pose[joint]))
+    if tr.handles is not None and tl.interpolation == "bezier":
+        h[1:] = tr.handles
+    return tr.times, h
+
+
+def concat_timelines(
+    segments: Sequence[tuple[float, Timeline, Mapping[str, float]]],
+    turn_start_pose: Mapping[str, float],
+) -> Timeline:
+    """One timeline from (offset, segment timeline, segment start pose); times absolute."""
+    joints: list[str] = []
+    for _, tl, _ in segments:
+        joints += [n for n in tl.names if n not in joints]
+    body = segments[0][1].body if segments else None
+    times: dict[str, list[float]] = {j: [] for j in joints}
+    angles: dict[str, list[float]] = {j: [] for j in joints}
+    handles: dict[str, list[list[float]]] = {j: [] for j in joints}
+    pose = {j: float(turn_start_pose[j]) for j in joints}
+    for n, (offset, tl, start) in enumerate(segments):
+        end = segments[n + 1][0] if n + 1 < len(segments) else offset + tl.duration
+        for j in joints:
+            if j in tl.names:
+                ts, h = _explicit(tl, {**pose, **start}, j)
+                if handles[j]:
+                    # the junction: leave the previous key the way this segment leaves its start
+                    handles[j][-1][2:] = [float(h[0, 2]), float(h[0, 3])]
+                times[j] += [round(offset + float(t), TIME_DECIMALS) for t in ts]
+                angles[j] += [float(a) for a in tl.track(j).angles]
+                handles[j] += [list(map(float, r)) for r in h[1:]]
+                pose[j] = angles[j][-1]
+                if times[j][-1] < end - 1e-4:
+                    # a key at the segment's end, so the next segment's first interval is the one it planned
+                    dt = (end - times[j][-1]) / 3.0
+                    handles[j][-1][2:] = [dt, 0.0]
+                    times[j].append(round(end, TIME_DECIMALS))
+                    angles[j].append(pose[j])
+                    handles[j].append([-dt, 0.0, dt, 0.0])
+            else:
+                # a joint this segment leaves alone holds its angle to the segment's end
+                span = end - (times[j][-1] if times[j] else 0.0)
+                t_end = round(max(end, offset + 1e-4), TIME_DECIMALS)
+                if times[j] and t_end <= times[j][-1]:
+                    continue
+                dt = max(span, 1e-4) / 3.0
+                if handles[j]:
+                    handles[j][-1][2:] = [dt, 0.0]
+                times[j].append(t_end)
+                angles[j].append(pose[j])
+                handles[j].append([-dt, 0.0, dt, 0.0])
+    tracks = tuple(Track(j, np.array(times[j]), np.array(angles[j]), np.array(handles[j])) for j in joints if times[j])
+    kw = {"body": body} if body is not None else {}
+    return Timeline(tracks, "bezier", {j: float(turn_start_pose[j]) for j in joints}, **kw)
+
+
+def concat_clips(clips: Sequence[SpeechClip], offsets: Sequence[float], total: float) -> SpeechClip:
+    """The turn's speech: words with turn-wide indices and absolute times; audio padded with silence
+    to each offset (clips without audio give a clip without audio)."""
+    words: list[WordTiming] = []
+    text = ""
+    for clip, off in zip(clips, offsets, strict=True):
+        base = len(text) + (1 if text else 0)
+        text = f"{text} {clip.text}" if text else clip.text
+        for w in clip.words:
+            words.append(
+                WordTiming(
+                    len(words),
+                    w.text,
+                    round(off + w.start, TIME_DECIMALS),
+                    round(off + w.end, TIME_DECIMALS),
+                    base + w.char_start,
+                    base + w.char_end,
+                )
+            )
+    first = clips[0]
+    pcm = None
+    rate = 0
+    if all(c.has_audio for c in clips) and len({c.sample_rate for c in clips}) == 1:
+        rate = first.sample_rate
+        parts = []
+        at = 0
+        for clip, off in zip(clips, offsets, strict=True):
+            start = round(off * rate)
+            if start > at:
+                parts.append(np.zeros(start - at, dtype=clip.pcm.dtype))  # type: ignore[union-attr]
+                at = start
+            parts.append(clip.pcm)  # type: ignore[arg-type]
+            at += len(clip.pcm)  # type: ignore[arg-type]
+        pcm = np.concatenate(parts)
+    sources = {c.source for c in clips}
+    return SpeechClip(
+        text,
+        first.voice,
+        round(total, TIME_DECIMALS),
+        tuple(words),
+        (),
+        first.source if len(sources) == 1 else "predicted",
+        first.backend,
+        rate,
+        pcm,
+    )
+
+
+def turn_aligned(
+    aligned: Sequence[AlignedSegment], offsets: Sequence[float], timeline: Timeline, clip: SpeechClip
+) -> AlignedSegment:
+    """The whole turn as one AlignedSegment (keys, anchors and words shifted to turn time)."""
+    joints = list(timeline.names)
+    keys: list[ScheduledKey] = []
+    anchors: list[Anchor] = []
+    word_base = 0
+    gesture_base = 0
+    all_times = [round(off + k.time, TIME_DECIMALS) for a, off in zip(aligned, offsets, strict=True) for k in a.keys]
+    poses = timeline.sample(times=all_times).q if all_times else np.zeros((0, len(joints)))
+    row = 0
+    for a, off in zip(aligned, offsets, strict=True):
+        key_base = len(keys)
+        for k in a.keys:
+            pose = {n: float(poses[row, i]) for i, n in enumerate(timeline.names)}
+            row += 1
+            g = None if k.gesture is None else k.gesture + gesture_base
+            keys.append(replace(k, time=round(off + k.time, TIME_DECIMALS), pose=pose, gesture=g, move=None))
+        for an in a.anchors:
+            if an.kind == "segment_end" and a is not aligned[-1]:
+                continue  # the turn has one end; a segment's end is a key like any other here
+            anchors.append(
+                replace(
+                    an,
+                    key=an.key + key_base,
+                    motion_time=off + an.motion_time,
+                    speech_time=off + an.speech_time,
+                    gesture=None if an.gesture is None else an.gesture + gesture_base,
+                    word=None if an.word is None else an.word + word_base,
+                )
+            )
+        word_base += len(a.clip.words)
+        gesture_base += len(a.plan.gestures)
+    first = aligned[0]
+    start = timeline.resolved_start()
+    rest = timeline.final_pose()
+    return replace(
+        first,
+        timeline=timeline,
+        keys=tuple(keys),
+        anchors=tuple(anchors),
+        clip=clip,
+        start_pose={j: start[j] for j in joints},
+        rest_pose={j: rest[j] for j in joints},
+        joints=tuple(joints),
+        predicted_duration=clip.duration,
+    )

@@ -1,0 +1,537 @@
+"""One turn end to end: UserTurn → reply → per segment speech, gesture, alignment → one performance.
+
+Order of work (``TurnRunner.run``):
+
+1. dialogue (``plan_turn_sync``): the reply (the LLM's, or the given line with llm = none) and a
+   verified gesture per segment, each planned from the previous segment's final pose; meanwhile a
+   worker thread synthesizes each segment's speech (espeak-ng; the duration model's predicted clip
+   where the backend cannot synthesize), so speech is ready when the gestures are;
+2. per segment, ``resinhr.timing.align`` on the actual clip (``assemble.gestures_from_timeline``
+   turns the planned keyframes into word-anchored gestures);
+3. the segments joined into one timeline and one clip, absolute from the utterance start;
+4. one performance on the robot: speech and motion from one start instant; a SyncMonitor over the
+   whole turn is fed by the robot's events and its decisions go to ``replace_remaining``.
+
+Everything is planned before the performance starts ("plan all, then perform"): the robot API takes
+one timeline and one utterance per performance, and a turn of separate performances would put a
+start skew and a pose hand-over at every segment boundary. ``stop()`` (Ctrl-C in the CLI) cancels
+planning, or silences speech and brakes every joint smoothly; the record keeps the words actually
+spoken.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import uuid
+from collections.abc import Callable, Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from resinhr.core.clock import Clock, RealClock
+from resinhr.core.config import ResinConfig, load_config
+from resinhr.core.errors import ResinError, TimingError, UnsafeMotionError
+from resinhr.core.speech import SpeechClip, SpeechEvent
+from resinhr.core.turn import UserTurn
+from resinhr.motion.timeline import Timeline, Trajectory
+from resinhr.motion.verifier import VerifyContext
+from resinhr.pipeline.assemble import concat_clips, concat_timelines, gestures_from_timeline, turn_aligned
+from resinhr.timing.align import AlignedSegment, Anchor, ScheduledKey, align
+from resinhr.timing.metrics import anchor_specs, jerk, tsa
+from resinhr.timing.plan import SegmentGestures
+
+
+class TurnInterruptedError(ResinError):
+    """The turn was stopped before the robot started performing."""
+
+    exit_code = 130
+
+
+@dataclass
+class SegmentResult:
+    """One segment of a performed turn: what was planned, spoken and measured."""
+
+    index: int
+    text: str
+    emotion: str
+    valence: float
+    arousal: float
+    voice: dict[str, Any]
+    offset: float  # s from the utterance start
+    clip: SpeechClip
+    predicted_duration: float
+    gesture: Any  # dialogue GesturePlan
+    aligned: AlignedSegment
+    align_note: str = ""
+    latencies_ms: dict[str, float] = field(default_factory=dict)
+    metrics: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        g = self.gesture
+        return {
+            "index": self.index,
+            "text": self.text,
+            "emotion": self.emotion,
+            "valence": self.valence,
+            "arousal": self.arousal,
+            "voice": self.voice,
+            "start": round(self.offset, 4),
+            "speech": {
+                "source": self.clip.source,
+                "backend": self.clip.backend,
+                "duration": round(self.clip.duration, 4),
+                "predicted_duration": round(self.predicted_duration, 4),
+                "words": [
+                    {"text": w.text, "start": round(w.start, 4), "end": round(w.end, 4)} for w in self.clip.words
+                ],
+            },
+            "gesture": {
+                "source": g.source,
+                "modes": g.modes,
+                "attempts": [a.to_dict() for a in g.attempts],
+                "repairs": [r.to_dict() for r in g.repairs],
+                "planned_duration": round(g.timeline.duration, 4),
+                "target_duration": round(g.target_duration, 4),
+            },
+            "alignment": {
+                "note": self.align_note,
+                "beta": round(self.aligned.beta, 4),
+                "anchors": [a.to_dict() for a in self.aligned.anchors],
+                "stretches": [s.to_dict() for s in self.aligned.stretches],
+                "duration": round(self.aligned.timeline.duration, 4),
+            },
+            "latency_ms": {k: round(v, 3) for k, v in self.latencies_ms.items()},
+            "metrics": self.metrics,
+        }
+
+
+@dataclass
+class TurnResult:
+    """A performed (or interrupted) turn."""
+
+    id: str
+    kind: str  # say | respond | text
+    created: float
+    user_turn: UserTurn | None
+    reply: Any  # dialogue Reply
+    segments: list[SegmentResult]
+    timeline: Timeline
+    clip: SpeechClip
+    performance: Any  # robot PerformanceResult
+    robot: str
+    llm: str
+    status: str  # completed | interrupted
+    words_spoken: list[dict[str, Any]]
+    latencies_ms: dict[str, float]
+    metrics: dict[str, Any]
+    decisions: list[dict[str, Any]]
+    monitor_trace: list[dict[str, Any]]
+    gate_checks: int
+    inputs: dict[str, Any] = field(default_factory=dict)
+    out_dir: Path | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        p = self.performance
+        return {
+            "id": self.id,
+            "kind": self.kind,
+            "created": round(self.created, 3),
+            "status": self.status,
+            "inputs": self.inputs,
+            "robot": self.robot,
+            "llm": self.llm,
+            "user_turn": None if self.user_turn is None else self.user_turn.to_dict(),
+            "reply": {
+                "text": self.reply.text,
+                "source": self.reply.source,
+                "calls": [c.to_dict() for c in self.reply.calls],
+                "validation_errors": self.reply.validation_errors,
+            },
+            "segments": [s.to_dict() for s in self.segments],
+            "duration": round(self.clip.duration, 4),
+            "words_spoken": self.words_spoken,
+            "performance": {
+                "stop_reason": p.stop_reason,
+                "start_skew_ms": None if p.start_skew is None else round(p.start_skew * 1000, 3),
+                "timelines_sent": len(p.timelines),
+                "gate_checks": self.gate_checks,
+                "decisions": self.decisions,
+                "monitor": self.monitor_trace,
+            },
+            "latency_ms": {k: round(v, 3) for k, v in self.latencies_ms.items()},
+            "metrics": self.metrics,
+        }
+
+
+def _still(clip: SpeechClip, pose: Mapping[str, float], joints: tuple[str, ...], ctx: VerifyContext) -> AlignedSegment:
+    """A segment spoken without a gesture: the joints hold their pose for the speech."""
+    d = max(round(clip.duration, 4), 0.02)
+    held = {j: float(pose[j]) for j in joints}
+    tl = Timeline.hold(held, d, joints)
+    key = ScheduledKey(d, held, "rest", None, True)
+    return AlignedSegment(tl, (key,), (Anchor("segment_end", 0, d, clip.duration),), 1.0, clip.duration, d, (1.0,),
+                          (), clip.source, held, held, joints, SegmentGestures(()), clip, context=ctx)  # fmt: skip
+
+
+class TurnRunner:
+    """Runs turns on one robot with one set of backends (kept across turns: models load once)."""
+
+    def __init__(
+        self,
+        config: ResinConfig | None = None,
+        *,
+        clock: Clock | None = None,
+        robot: Any = None,
+        tts: Any = None,
+        llm: Any = None,
+        trace: Any = None,
+        on_event: Callable[[Any], None] | None = None,
+        progress: Callable[[str], None] | None = None,
+    ) -> None:
+        from resinhr.dialogue.gestures import make_planner
+        from resinhr.dialogue.llm import CancelToken, make_llm
+        from resinhr.speech import duration_model, make_tts
+
+        self.config = config or load_config()
+        self.clock = clock or RealClock()
+        self.ctx = VerifyContext.from_config(self.config)
+        if robot is None:
+            from resinhr.robot import make_robot
+
+            robot = make_robot(self.config, self.clock)
+        self.robot = robot
+        self.tts = tts or make_tts(self.config.speech)
+        self.durations = duration_model(self.config.speech, self.tts)
+        self.llm = llm if llm is not None else make_llm(self.config.llm)
+        self.cancel = CancelToken()
+        self.planner = make_planner(self.config, self.llm, cancel=self.cancel)
+        self.trace = trace
+        self.extra_on_event = on_event
+        self.progress = progress or (lambda _msg: None)
+        self._stopped = threading.Event()
+        self._performing = threading.Event()
+        self._connected = False
+
+    # -- control ----------------------------------------------------------------------------------
+
+    def stop(self) -> None:
+        """Stop the turn: cancel planning, or silence the speech and bring the joints to rest."""
+        self._stopped.set()
+        self.cancel.cancel()
+        if self._performing.is_set():
+            self.robot.stop()
+
+    def _ensure_robot(self) -> None:
+        if self._connected:
+            return
+        self.robot.connect()
+        if not getattr(self.robot, "awake", False):  # a NAO reports no such flag: stand it up once
+            self.robot.wake()
+        self._connected = True
+
+    # -- entry points -----------------------------------------------------------------------------
+
+    def say(
+        self, text: str, emotion: str = "NEUTRAL", valence: float | None = None, arousal: float | None = None
+    ) -> TurnResult:
+        """Animate the robot's given line, in the given emotion."""
+        from resinhr.dialogue.reply import given_reply
+
+        t0 = time.perf_counter()
+        reply = given_reply(text, emotion, valence, arousal, self.config)
+        lat = {"reply_ms": (time.perf_counter() - t0) * 1000}
+        inputs = {"text": text, "emotion": emotion, "valence": valence, "arousal": arousal}
+        return self.run(None, reply, "say", inputs, lat, t0)
+
+    def respond(self, audio: str | Path, say: str | None = None) -> TurnResult:
+        """A whole turn from a recording: perceive, reply, plan, align, perform."""
+        from resinhr.perception import perceive_file
+
+        t0 = time.perf_counter()
+        turn = perceive_file(audio, self.config.perception)
+        lat = {"perception_ms": (time.perf_counter() - t0) * 1000}
+        return self._reply_and_run(turn, say, "respond", {"audio": str(audio), "say": say}, lat, t0)
+
+    def respond_turn(self, turn: UserTurn, say: str | None = None, kind: str = "text") -> TurnResult:
+        t0 = time.perf_counter()
+        return self._reply_and_run(turn, say, kind, {"transcript": turn.transcript, "say": say}, {}, t0)
+
+    def _reply_and_run(
+        self, turn: UserTurn, say: str | None, kind: str, inputs: dict[str, Any], lat: dict[str, float], t0: float
+    ) -> TurnResult:
+        from resinhr.dialogue.llm import NoLLM
+        from resinhr.dialogue.reply import given_reply
+
+        reply = None
+        if say is not None:
+            reply = given_reply(say, turn.emotion.value, turn.valence, turn.arousal, self.config)
+        elif isinstance(self.llm, NoLLM):
+            raise ResinError(
+                "llm.backend is 'none', so there is no model to write the reply",
+                "give the robot's line with --say, or choose --llm llamacpp / openai",
+            )
+        return self.run(turn, reply, kind, inputs, lat, t0)
+
+    # -- the turn ---------------------------------------------------------------------------------
+
+    def _clip(self, seg: Any) -> tuple[SpeechClip, float]:
+        t = time.perf_counter()
+        if getattr(self.tts, "can_synthesize", False):
+            clip = self.tts.synthesize(seg.text, seg.voice)
+        else:
+            clip = self.durations.predict_clip(seg.text, seg.voice)
+        return clip, (time.perf_counter() - t) * 1000
+
+    def run(
+        self,
+        user_turn: UserTurn | None,
+        reply: Any,
+        kind: str,
+        inputs: dict[str, Any],
+        latencies: dict[str, float],
+        t_start: float,
+    ) -> TurnResult:
+        from resinhr.dialogue.reply import given_reply  # noqa: F401  (the reply types, for readers)
+        from resinhr.dialogue.turn import plan_turn_sync
+
+        cfg = self.config
+        self._stopped.clear()
+        self.cancel = type(self.cancel)()
+        self.planner.cancel = self.cancel
+        turn_id = time.strftime("%Y%m%d-%H%M%S") + "-" + uuid.uuid4().hex[:6]
+        created = time.time()
+        self._ensure_robot()
+        start_pose = self.robot.angles()
+        clips: dict[int, Future[tuple[SpeechClip, float]]] = {}
+        pool = ThreadPoolExecutor(1, thread_name_prefix="resinhr-tts")
+        try:
+            if reply is not None:
+                # the line is known: synthesis runs while the gestures are planned
+                for seg in reply.segments:
+                    clips[seg.index] = pool.submit(self._clip, seg)
+            self.progress("planning the reply and gestures")
+            t = time.perf_counter()
+            plan = plan_turn_sync(
+                user_turn,
+                None,
+                cfg,
+                reply=reply,
+                planner=self.planner,
+                durations=lambda s: float(self.durations.predict(s.text, s.voice)),
+                previous_pose=start_pose,
+                cancel=self.cancel,
+            )
+            latencies["dialogue_ms"] = (time.perf_counter() - t) * 1000
+            reply = plan.reply
+            if any(c.latency_s for c in reply.calls):
+                latencies["reply_llm_ms"] = sum(c.latency_s for c in reply.calls) * 1000
+            for seg in reply.segments:
+                if seg.index not in clips:
+                    clips[seg.index] = pool.submit(self._clip, seg)
+            if self._stopped.is_set():
+                raise TurnInterruptedError("the turn was stopped while planning", "nothing was said or moved")
+            segments: list[SegmentResult] = []
+            pose = dict(start_pose)
+            offset = 0.0
+            t_align = 0.0
+            for ps in plan.segments:
+                seg, g = ps.segment, ps.gesture
+                clip, synth_ms = clips[seg.index].result()
+                t = time.perf_counter()
+                note = ""
+                sg = gestures_from_timeline(g.timeline, g.start_pose or pose, clip, g.target_duration)
+                al: AlignedSegment | None = None
+                if sg is None:
+                    note = "the planned motion has no stroke to anchor: the segment is spoken still"
+                else:
+                    try:
+                        al = align(sg, clip, seg.arousal, cfg.timing, self.ctx.with_previous(pose), pose)
+                        note = f"{len(sg.gestures)} strokes anchored to words"
+                    except TimingError as e:
+                        note = f"alignment failed ({e.message}): the segment is spoken still"
+                if al is None:
+                    al = _still(clip, pose, tuple(g.timeline.names) or ("HeadPitch",), self.ctx)
+                align_ms = (time.perf_counter() - t) * 1000
+                t_align += align_ms
+                segments.append(
+                    SegmentResult(
+                        seg.index,
+                        seg.text,
+                        seg.emotion.value,
+                        seg.valence,
+                        seg.arousal,
+                        seg.voice.to_dict(),
+                        offset,
+                        clip,
+                        g.target_duration,
+                        g,
+                        al,
+                        note,
+                        {"speech_ms": synth_ms, "gesture_ms": g.planning_s * 1000, "align_ms": align_ms},
+                    )
+                )
+                pose = {**pose, **al.timeline.final_pose(pose)}
+                offset = round(offset + max(clip.duration, al.timeline.duration), 4)
+            latencies["align_ms"] = t_align
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+        t = time.perf_counter()
+        offsets = [s.offset for s in segments]
+        timeline = concat_timelines(
+            [(s.offset, s.aligned.timeline, s.aligned.start_pose) for s in segments], start_pose
+        )
+        clip = concat_clips([s.clip for s in segments], offsets, offset)
+        whole = turn_aligned([s.aligned for s in segments], offsets, timeline, clip)
+        latencies["assemble_ms"] = (time.perf_counter() - t) * 1000
+        if self._stopped.is_set():
+            raise TurnInterruptedError("the turn was stopped while planning", "nothing was said or moved")
+        self.progress("performing")
+        perf, monitor, decisions, response_wall, gate_checks = self._perform(timeline, clip, whole, t_start)
+        latencies["plan_ready_to_start_ms"] = perf["ready_to_start_ms"]
+        latencies["response_ms"] = response_wall
+        latencies["perform_wall_ms"] = perf["wall_ms"]
+        result = perf["result"]
+        status = "interrupted" if result.stop_reason == "stopped" else result.stop_reason
+        said = list(result.speech.clip.words) if result.speech is not None else []
+        words_spoken = [{"index": w.index, "text": w.text, "start": round(w.start, 4), "end": round(w.end, 4)}
+                        for w in said]  # fmt: skip
+        metrics = self._metrics(segments, whole, result, monitor)
+        latencies["total_ms"] = (time.perf_counter() - t_start) * 1000
+        out = TurnResult(
+            turn_id, kind, created, user_turn, reply, segments, timeline, clip, result, self.robot.name,
+            cfg.llm.backend, status, words_spoken, latencies, metrics,
+            [d.to_dict() for d in decisions],
+            [ev.to_dict() if hasattr(ev, "to_dict") else {"kind": ev.kind, "time": round(ev.time, 4), **ev.detail}
+             for ev in monitor.trace],
+            gate_checks, inputs,
+        )  # fmt: skip
+        return out
+
+    def _perform(
+        self, timeline: Timeline, clip: SpeechClip, whole: AlignedSegment, t_start: float
+    ) -> tuple[dict[str, Any], Any, list[Any], float, int]:
+        from resinhr.robot.protocol import MotionProgress as RobotProgress
+        from resinhr.robot.protocol import SpeechWord
+        from resinhr.timing.monitor import MotionProgress, SyncMonitor
+
+        monitor = SyncMonitor(whole, self.clock, self.config.timing, self.ctx)
+        plan_of = {0: 0}  # the robot's timeline number → the monitor's plan id
+        start_of = {0: 0.0}  # the robot's timeline number → its t = 0, s from the start instant
+        pending: list[Any] = []
+        decisions: list[Any] = []
+        first_wall: list[float] = []
+        gate = getattr(self.robot, "gate", None)
+        checks = [0]
+        if gate is not None and not hasattr(gate, "_resinhr_counted"):
+            original = gate.check
+
+            def counted(motion: Any, pose: Mapping[str, float]) -> Timeline:
+                checks[0] += 1
+                return original(motion, pose)
+
+            gate.check = counted  # type: ignore[method-assign]
+            gate._resinhr_counted = checks  # type: ignore[attr-defined]
+        elif gate is not None:
+            checks = gate._resinhr_counted
+            checks[0] = 0
+
+        def take(d: Any) -> None:
+            if d is not None and d.kind != "continue" and d.timeline is not None:
+                decisions.append(d)
+                pending[:] = [d]
+
+        def on_event(ev: Any) -> None:
+            if self.extra_on_event is not None:
+                self.extra_on_event(ev)
+            if isinstance(ev, RobotProgress):
+                if not first_wall:
+                    first_wall.append(time.perf_counter())
+                    monitor.start(ev.time - ev.offset, ev.time - ev.offset)
+                plan = plan_of.get(ev.segment)
+                if plan is None:
+                    return
+                position = ev.offset - start_of[ev.segment]
+                take(monitor.on_motion(MotionProgress(ev.time, position, plan)))
+                if pending and not self._stopped.is_set():
+                    d = pending[0]
+                    if d.plan != plan and position >= d.switch_position - 1e-9:
+                        pending.clear()
+                        try:
+                            self.robot.replace_remaining(d.timeline)
+                            plan_of[ev.segment + 1] = d.plan
+                            start_of[ev.segment + 1] = ev.offset
+                        except UnsafeMotionError as e:
+                            monitor._note("replace_refused", ev.time, reason=e.message)
+                take(monitor.tick())
+            elif isinstance(ev, SpeechWord):
+                take(monitor.on_speech(SpeechEvent("word", ev.time, ev.offset, ev.index, ev.text)))
+
+        t_ready = time.perf_counter()
+        self._performing.set()
+        try:
+            if self._stopped.is_set():
+                raise TurnInterruptedError("the turn was stopped before it was performed", "nothing was said or moved")
+            result = self.robot.perform(timeline, clip, on_event=on_event)
+        finally:
+            self._performing.clear()
+        t_end = time.perf_counter()
+        started = first_wall[0] if first_wall else t_end
+        perf = {"result": result, "ready_to_start_ms": (started - t_ready) * 1000, "wall_ms": (t_end - t_ready) * 1000}
+        return perf, monitor, decisions, (started - t_start) * 1000, checks[0]
+
+    def _metrics(self, segments: list[SegmentResult], whole: AlignedSegment, result: Any, monitor: Any) -> dict:
+        """TSA per segment on its own stretch of the executed trajectory (a gesture repeated in a
+        later segment would otherwise be found at its earlier occurrence), jerk, and e_sync (observed
+        word onset minus the onset the motion was aligned to)."""
+        tr = result.trajectory
+        speech_start = result.speech_started_at if result.speech_started_at is not None else result.motion_started_at
+        t = tr.times - speech_start
+        zeros = np.zeros_like(tr.angles)
+        executed = Trajectory(t, tr.names, tr.angles, zeros, zeros, zeros)
+        events = result.speech_events
+        heard = {e.index: e.offset for e in events if e.kind == "word" and e.index is not None}
+        ended = next((e.offset for e in events if e.kind in ("done", "interrupted")), None)
+        planned = {w.index: w.start for w in whole.clip.words}
+        all_pairs: list[dict[str, Any]] = []
+        offsets: list[float] = []
+        word_base = 0
+        for n, s in enumerate(segments):
+            words = range(word_base, word_base + len(s.clip.words))
+            word_base += len(s.clip.words)
+            end = segments[n + 1].offset if n + 1 < len(segments) else np.inf
+            window = (executed.times >= s.offset - 1e-9) & (executed.times <= end + 1e-9)
+            sub = Trajectory(executed.times[window] - s.offset, executed.names, executed.q[window],
+                             zeros[window], zeros[window], zeros[window])  # fmt: skip
+            seg_end = s.offset + s.clip.duration
+            if ended is not None and ended < seg_end:
+                seg_end = ended  # interrupted: the speech ended there
+            evs = [SpeechEvent("started", 0.0, 0.0)]
+            evs += [SpeechEvent("word", heard[i] - s.offset, heard[i] - s.offset, i - words.start, "")
+                    for i in words if i in heard]  # fmt: skip
+            if ended is None or ended >= s.offset:
+                evs.append(SpeechEvent("done", seg_end - s.offset, seg_end - s.offset))
+            res = tsa(sub, anchor_specs(s.aligned), evs, speech_start=0.0) if len(sub.times) else None
+            pairs = [p for p in res.pairs if p.offset is not None] if res is not None else []
+            for p in res.pairs if res is not None else []:
+                d = p.to_dict()
+                d["segment"] = s.index
+                all_pairs.append(d)
+            offsets += [abs(p.offset) for p in pairs]  # type: ignore[arg-type]
+            errs = [abs(heard[i] - planned[i]) for i in words if i in heard]
+            s.metrics = {
+                "tsa_ms": round(float(np.mean([abs(p.offset) for p in pairs])) * 1000, 3) if pairs else None,  # type: ignore[arg-type]
+                "anchors": len(pairs),
+                "jerk": round(jerk(sub).mean, 3),
+                "e_sync": round(float(np.mean(errs)), 6) if errs else None,
+            }
+        return {
+            "tsa_ms": round(float(np.mean(offsets)) * 1000, 3) if offsets else None,
+            "anchors": all_pairs,
+            "jerk": round(jerk(executed).mean, 3),
+            "e_sync": round(monitor.e_sync, 6),
+            "degradations": len(monitor.decisions),
+        }
