@@ -327,6 +327,16 @@ class TimingConfig(_Section):
     min_rest_s: float = Field(0.6, gt=0.0, description="shortest return to rest")
 
 
+class PipelineConfig(_Section):
+    """One turn end to end (``resinhr say`` / ``resinhr turn``) and its SQLite trace."""
+
+    trace: bool = Field(True, description="record every turn in the trace database")
+    trace_path: str | None = Field(
+        None,
+        description="trace database; None: $XDG_DATA_HOME/resinhr/trace.sqlite (~/.local/share/resinhr/trace.sqlite)",
+    )
+
+
 class ResinConfig(_Section):
     robot: RobotConfig = RobotConfig()
     verifier: VerifierConfig = VerifierConfig()
@@ -335,6 +345,7 @@ class ResinConfig(_Section):
     llm: LLMConfig = LLMConfig()
     dialogue: DialogueConfig = DialogueConfig()
     timing: TimingConfig = TimingConfig()
+    pipeline: PipelineConfig = PipelineConfig()
 
 
 def default_config_path() -> Path:

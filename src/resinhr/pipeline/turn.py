@@ -350,7 +350,8 @@ class TurnRunner:
                 else:
                     try:
                         al = align(sg, clip, seg.arousal, cfg.timing, self.ctx.with_previous(pose), pose)
-                        note = f"{len(sg.gestures)} strokes anchored to words"
+                        n = len(sg.gestures)
+                        note = f"{n} stroke{'' if n == 1 else 's'} anchored to words"
                     except TimingError as e:
                         note = f"alignment failed ({e.message}): the segment is spoken still"
                 if al is None:

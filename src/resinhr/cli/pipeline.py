@@ -1,0 +1,268 @@
+"""`resinhr say`, `resinhr turn`, `resinhr history`, `resinhr show`: whole turns on the robot.
+
+``say TEXT`` animates the robot's given line; ``turn --audio FILE`` is a whole turn from a
+recording (``respond`` is the dialogue's plan-only command, so the performing one is ``turn``).
+Both plan, align, perform on the robot (the simulator by default), write the turn folder
+(``--out``, docs/turn-files.md) and record the turn in the trace database.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from resinhr.core.config import ResinConfig, load_config
+from resinhr.core.errors import ResinError
+
+ConfigOpt = Annotated[Path | None, typer.Option("--config", help="TOML file (default: $RESINHR_CONFIG)")]
+OutOpt = Annotated[Path | None, typer.Option("--out", "-o", help="folder for the turn's files (default out/turn)")]
+LLMOpt = Annotated[str | None, typer.Option("--llm", help="llamacpp | openai | none (default: config)")]
+RobotOpt = Annotated[str | None, typer.Option("--robot", help="sim | naoqi (default: config)")]
+IPOpt = Annotated[str | None, typer.Option("--nao-ip", help="the NAO's address, with --robot naoqi")]
+JsonOpt = Annotated[bool, typer.Option("--json", help="print turn.json instead of the summary")]
+ClockOpt = Annotated[
+    str, typer.Option("--clock", help="real | virtual (virtual: the simulator runs faster than real time)")
+]
+
+
+def _config(config: Path | None, llm: str | None, robot: str | None, nao_ip: str | None) -> ResinConfig:
+    over: dict[str, Any] = {}
+    if llm:
+        over["llm"] = {"backend": llm}
+    if robot or nao_ip:
+        r: dict[str, Any] = {}
+        if robot:
+            r["backend"] = robot
+        if nao_ip:
+            if ":" in nao_ip and not nao_ip.startswith("tcp://"):
+                host, port = nao_ip.rsplit(":", 1)
+            else:
+                host, port = nao_ip.removeprefix("tcp://"), "9559"
+            r["naoqi_url"] = f"tcp://{host}:{port}"
+            r.setdefault("backend", "naoqi")
+        over["robot"] = r
+    return load_config(config, overrides=over or None)
+
+
+def _runner(cfg: ResinConfig, clock: str, console: Console | None) -> Any:
+    from resinhr.core.clock import RealClock, VirtualClock
+    from resinhr.pipeline import TurnRunner
+
+    if clock not in ("real", "virtual"):
+        raise ResinError(f"--clock {clock!r} is unknown", "use real or virtual")
+    if clock == "virtual" and cfg.robot.backend != "sim":
+        raise ResinError("a virtual clock only drives the simulator", "drop --clock virtual with --robot naoqi")
+    progress = (lambda msg: console.print(f"[dim]… {msg}[/]")) if console is not None else None
+    return TurnRunner(cfg, clock=VirtualClock() if clock == "virtual" else RealClock(), progress=progress)
+
+
+def trace_store(cfg: ResinConfig) -> Any:
+    from resinhr.pipeline import TraceStore
+
+    return TraceStore(cfg.pipeline.trace_path)
+
+
+def emotion_for(valence: float, arousal: float) -> str:
+    """The emotion whose default (valence, arousal) lies nearest, for `say --valence --arousal`."""
+    from resinhr.speech.prosody import DEFAULT_AFFECT
+
+    best = min(DEFAULT_AFFECT.items(), key=lambda kv: (kv[1][0] - valence) ** 2 + (kv[1][1] - arousal) ** 2)
+    return best[0].value
+
+
+def perform_turn(runner: Any, cfg: ResinConfig, action: Any, out: Path) -> Any:
+    """Run ``action(runner)`` with Ctrl-C stopping the robot smoothly; write files and the trace."""
+    from resinhr.pipeline import write_turn
+
+    previous = signal.getsignal(signal.SIGINT)
+
+    def interrupt(_sig: int, _frame: Any) -> None:
+        signal.signal(signal.SIGINT, previous)  # a second Ctrl-C ends the program
+        runner.stop()
+
+    try:
+        signal.signal(signal.SIGINT, interrupt)
+    except ValueError:  # not the main thread: no handler, stop() stays available
+        previous = None
+    try:
+        result = action(runner)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+    write_turn(result, out, cfg.robot.naoqi_url)
+    if cfg.pipeline.trace:
+        store = trace_store(cfg)
+        try:
+            store.record(result)
+        finally:
+            store.close()
+    return result
+
+
+def summary(result: Any, console: Console) -> None:
+    d = result.to_dict()
+    if result.user_turn is not None:
+        u = result.user_turn
+        console.print(
+            f"heard: “{u.transcript}” — {u.emotion.value}, valence {u.valence:+.1f}, arousal {u.arousal:+.1f}"
+        )
+    src = "given line" if result.reply.source == "given" else f"LLM ({result.llm})"
+    console.print(f"reply ({src}): {result.reply.text}")
+    table = Table(show_lines=False, title=f"turn {result.id} on {result.robot}: {result.status}")
+    for col in ("#", "text", "emotion", "start s", "speech s", "gesture", "TSA ms", "jerk"):
+        table.add_column(col)
+    for s in d["segments"]:
+        m = s["metrics"]
+        table.add_row(
+            str(s["index"]),
+            s["text"],
+            f"{s['emotion']} v{s['valence']:+.0f} a{s['arousal']:+.0f}",
+            f"{s['start']:.2f}",
+            f"{s['speech']['duration']:.2f} (pred {s['speech']['predicted_duration']:.2f})",
+            f"{s['gesture']['source']}; {s['alignment']['note']}",
+            "-" if m["tsa_ms"] is None else f"{m['tsa_ms']:.1f}",
+            f"{m['jerk']:.0f}",
+        )
+    console.print(table)
+    m = d["metrics"]
+    tsa = "-" if m["tsa_ms"] is None else f"{m['tsa_ms']:.1f} ms"
+    console.print(
+        f"TSA {tsa}, jerk {m['jerk']:.1f} rad/s³, e_sync {m['e_sync'] * 1000:.1f} ms, "
+        f"{m['degradations']} degradations, {d['performance']['gate_checks']} safety-gate checks"
+    )
+    lat = d["latency_ms"]
+    console.print("stages (ms): " + ", ".join(f"{k.removesuffix('_ms')} {v:.1f}" for k, v in lat.items()))
+    if result.status != "completed":
+        said = " ".join(w["text"] for w in d["words_spoken"])
+        console.print(f"[yellow]stopped[/]: said “{said}”")
+    if result.out_dir is not None:
+        console.print(f"turn files in {result.out_dir}/ (turn.json, motion.json, motion.py, speech.wav, executed.json)")
+
+
+def show_record(rec: dict[str, Any], console: Console) -> None:
+    console.print(f"turn {rec['id']} ({rec['kind']}, {rec['status']}) on {rec['robot']}, llm {rec['llm']}")
+    if rec.get("user_turn"):
+        u = rec["user_turn"]
+        console.print(
+            f"heard: “{u['transcript']}” — {u['emotion']}, valence {u['valence']:+.1f}, arousal {u['arousal']:+.1f}"
+        )
+    console.print(f"reply ({rec['reply']['source']}): {rec['reply']['text']}")
+    for s in rec["segments"]:
+        m = s["metrics"]
+        console.print(
+            f"  [{s['index']}] {s['start']:.2f} s “{s['text']}” {s['emotion']} — gesture {s['gesture']['source']} "
+            f"({', '.join(s['gesture']['modes'])}), {s['alignment']['note']}; TSA {m['tsa_ms']} ms, jerk {m['jerk']}"
+        )
+    m = rec["metrics"]
+    console.print(f"TSA {m['tsa_ms']} ms, jerk {m['jerk']}, e_sync {m['e_sync']} s; said: "
+                  + " ".join(w["text"] for w in rec["words_spoken"]))  # fmt: skip
+    console.print("stages (ms): " + ", ".join(f"{k} {v}" for k, v in rec["latency_ms"].items()))
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("say")
+    def say_command(
+        text: Annotated[str, typer.Argument(help="the robot's line")],
+        emotion: Annotated[str | None, typer.Option("--emotion", "-e", help="HAPPY, SAD, … (default NEUTRAL)")] = None,
+        valence: Annotated[float | None, typer.Option("--valence", help="-10 … 10")] = None,
+        arousal: Annotated[float | None, typer.Option("--arousal", help="-10 … 10")] = None,
+        out: OutOpt = None,
+        robot: RobotOpt = None,
+        nao_ip: IPOpt = None,
+        llm: LLMOpt = None,
+        clock: ClockOpt = "real",
+        as_json: JsonOpt = False,
+        config: ConfigOpt = None,
+    ) -> None:
+        """Speak TEXT on the robot with emotion-aware voice and co-speech gestures."""
+        cfg = _config(config, llm, robot, nao_ip)
+        for name, v in (("valence", valence), ("arousal", arousal)):
+            if v is not None and not -10.0 <= v <= 10.0:
+                raise ResinError(f"--{name} {v} is outside [-10, 10]", "valence and arousal are on [-10, 10]")
+        if emotion is None:
+            emotion = emotion_for(valence, arousal) if valence is not None and arousal is not None else "NEUTRAL"
+        console = Console(highlight=False, stderr=as_json, width=150)
+        runner = _runner(cfg, clock, console)
+        result = perform_turn(runner, cfg, lambda r: r.say(text, emotion, valence, arousal), out or Path("out/turn"))
+        if as_json:
+            typer.echo(json.dumps(result.to_dict(), indent=1, ensure_ascii=False))
+        else:
+            summary(result, console)
+
+    @app.command("turn")
+    def turn_command(
+        audio: Annotated[Path, typer.Option("--audio", help="the person's speech (WAV, FLAC, …)")],
+        say: Annotated[
+            str | None, typer.Option("--say", help="the robot's line (skips the reply LLM; needed with --llm none)")
+        ] = None,
+        out: OutOpt = None,
+        robot: RobotOpt = None,
+        nao_ip: IPOpt = None,
+        llm: LLMOpt = None,
+        clock: ClockOpt = "real",
+        as_json: JsonOpt = False,
+        config: ConfigOpt = None,
+    ) -> None:
+        """A whole turn from AUDIO: hear it, reply, plan gestures, align and perform on the robot."""
+        cfg = _config(config, llm, robot, nao_ip)
+        console = Console(highlight=False, stderr=as_json, width=150)
+        runner = _runner(cfg, clock, console)
+        result = perform_turn(runner, cfg, lambda r: r.respond(audio, say), out or Path("out/turn"))
+        if as_json:
+            typer.echo(json.dumps(result.to_dict(), indent=1, ensure_ascii=False))
+        else:
+            summary(result, console)
+
+    @app.command("history")
+    def history_command(
+        limit: Annotated[int, typer.Option("--limit", "-n", help="how many turns, newest first")] = 20,
+        as_json: JsonOpt = False,
+        config: ConfigOpt = None,
+    ) -> None:
+        """List the recorded turns (the trace database)."""
+        import datetime
+
+        cfg = load_config(config)
+        store = trace_store(cfg)
+        try:
+            rows = store.turns(limit)
+        finally:
+            store.close()
+        if as_json:
+            typer.echo(json.dumps(rows, indent=1, ensure_ascii=False))
+            return
+        console = Console(highlight=False, width=160)
+        table = Table(title=f"{len(rows)} turns in {store.path}")
+        for col in ("id", "when (UTC)", "kind", "status", "robot", "llm", "reply", "s", "TSA ms"):
+            table.add_column(col)
+        for r in rows:
+            when = datetime.datetime.fromtimestamp(r["created"], datetime.UTC).strftime("%Y-%m-%d %H:%M:%S")
+            tsa = "-" if r["tsa_ms"] is None else f"{r['tsa_ms']:.1f}"
+            reply = r["reply_text"] or ""
+            table.add_row(r["id"], when, r["kind"], r["status"], r["robot"], r["llm"],
+                          reply[:60] + ("…" if len(reply) > 60 else ""), f"{r['duration']:.2f}", tsa)  # fmt: skip
+        console.print(table)
+
+    @app.command("show")
+    def show_command(
+        turn: Annotated[str, typer.Argument(help="a turn id (or a unique prefix, or 'last')")],
+        as_json: JsonOpt = False,
+        config: ConfigOpt = None,
+    ) -> None:
+        """Print one recorded turn."""
+        cfg = load_config(config)
+        store = trace_store(cfg)
+        try:
+            rec = store.get(turn)
+        finally:
+            store.close()
+        if as_json:
+            typer.echo(json.dumps(rec, indent=1, ensure_ascii=False))
+        else:
+            show_record(rec, Console(highlight=False, width=160))
