@@ -1,4 +1,5 @@
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -76,6 +77,7 @@ def test_demo_writes_its_files(tmp_path):
         capture_output=True,
         text=True,
         timeout=120,
+        env={**os.environ, "XDG_DATA_HOME": str(tmp_path / "data")},  # the turn's trace stays in the test
     )
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "summary.json").read_text())
@@ -88,3 +90,7 @@ def test_demo_writes_its_files(tmp_path):
     reply = summary["speech"]["reply"]
     assert reply["duration"] > 2 and len(reply["words"]) == 11
     assert (out / "speech.wav").stat().st_size > 50_000 and (out / "user.wav").exists()
+    turn = summary["turn"]  # the whole turn at the end of the demo
+    assert turn["status"] == "completed" and turn["reply_source"] == "given" and turn["metrics"]["tsa_ms"] < 20
+    assert json.loads((out / "turn" / "turn.json").read_text())["id"] == turn["id"]
+    assert (tmp_path / "data" / "resinhr" / "trace.sqlite").is_file()

@@ -190,7 +190,7 @@ def test_turn_from_a_synthesized_recording(cfg, tmp_path: Path, monkeypatch, cap
     monkeypatch.setenv("RESINHR_PIPELINE__TRACE_PATH", cfg.pipeline.trace_path)
     out = tmp_path / "turn"
     code = main(["turn", "--audio", str(wav), "--llm", "none", "--clock", "virtual", "--out", str(out), "--json",
-                 "--say", "Congratulations! You must be thrilled."])  # fmt: skip
+                 "--say", "That is great news, congratulations! You must be thrilled."])  # fmt: skip
     assert code == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["kind"] == "respond" and doc["status"] == "completed"

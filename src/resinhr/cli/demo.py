@@ -4,7 +4,11 @@ It hears a user utterance (synthesized with espeak-ng, standing in for a recordi
 transcript, emotion, valence and arousal; voices a reply with the matching emotional prosody and its
 word times; reads the bundled motions (real Choregraphe export layouts and motion JSON), verifies
 them against NAO V6's body, repairs a deliberately infeasible one into a feasible motion; and
-renders the standard postures and the wave's key poses from the body model.
+renders the standard postures and the wave's key poses from the body model; and finally runs one
+whole turn (``resinhr.pipeline``): the synthesized user utterance is heard, the reply is written
+(``--llm``; by default the robot's line is given and the offline composer plans the gestures),
+aligned to the synthesized speech and performed on the simulated NAO, with the turn folder written
+to ``OUT/turn`` and the turn recorded in the trace database.
 """
 
 from __future__ import annotations
@@ -63,11 +67,51 @@ def _speech_round_trip(cfg: ResinConfig, out: Path, console: Console) -> dict:
     return {"user_turn": turn.to_dict(), "reply": reply.to_dict()}
 
 
+def _whole_turn(cfg: ResinConfig, out: Path, llm: str, console: Console) -> dict:
+    """One whole turn from the user's recording to the simulated NAO (virtual clock)."""
+    from resinhr.cli.pipeline import perform_turn
+    from resinhr.core.clock import VirtualClock
+    from resinhr.pipeline import TurnRunner
+
+    cfg = cfg.model_copy(update={"llm": cfg.llm.model_copy(update={"backend": llm})})
+    console.rule("one whole turn: hear → reply → gestures → align → perform (simulated NAO, virtual clock)")
+    runner = TurnRunner(cfg, clock=VirtualClock())
+    say = ROBOT_LINE if llm == "none" else None
+    result = perform_turn(runner, cfg, lambda r: r.respond(out / "user.wav", say), out / "turn")
+    u = result.user_turn
+    console.print(f"perception ({cfg.perception.ser}): “{u.transcript}” — {u.emotion.value}, "
+                  f"valence {u.valence:+.1f}, arousal {u.arousal:+.1f}")  # fmt: skip
+    reply_by = "given line (llm = none)" if result.reply.source == "given" else f"LLM {llm}"
+    console.print(f"reply by {reply_by}: {result.reply.text}")
+    for s in result.segments:
+        m = s.metrics
+        console.print(
+            f"  [{s.index}] {s.offset:5.2f} s “{s.text}” {s.emotion}: speech {s.clip.backend or s.clip.source} "
+            f"{s.clip.duration:.2f} s (predicted {s.predicted_duration:.2f} s); gesture by {s.gesture.source}; "
+            f"{s.align_note}; TSA {m['tsa_ms']} ms"
+        )
+    m, lat = result.metrics, result.latencies_ms
+    console.print(
+        f"performed on {result.robot}: {result.status}, TSA {m['tsa_ms']:.1f} ms, jerk {m['jerk']:.1f} rad/s³, "
+        f"e_sync {m['e_sync'] * 1000:.1f} ms, {result.gate_checks} safety-gate check(s)"
+    )
+    console.print("latencies (ms): " + ", ".join(f"{k.removesuffix('_ms')} {v:.0f}" for k, v in lat.items()))
+    console.print(f"turn files in {out / 'turn'} (turn.json, motion.json, motion.py, speech.wav, executed.json)")
+    return {"id": result.id, "status": result.status, "metrics": {k: m[k] for k in ("tsa_ms", "jerk", "e_sync")},
+            "latency_ms": lat, "reply_source": result.reply.source, "llm": llm}  # fmt: skip
+
+
 def register(app: typer.Typer) -> None:
     @app.command("demo")
     def demo(
         out: Path = typer.Option(Path("out/demo"), "--out", help="folder for the demo's files"),
         config: Path | None = typer.Option(None, "--config", help="TOML config file"),
+        llm: str = typer.Option(
+            "none",
+            "--llm",
+            help="who writes the turn's reply: none (the given line; the default, since the embedded model "
+            "takes minutes per reply on a 2-core CPU), llamacpp or openai",
+        ),
     ) -> None:
         """Run the offline demo: verify, repair and render NAO V6 motions."""
         console = Console(highlight=False)
@@ -114,5 +158,7 @@ def register(app: typer.Typer) -> None:
         poses = [(p, body.posture(p)) for p in ("Zero", "StandInit", "Stand")]
         poses += [(f"wave t={t:.1f}s", traj.pose_at(i)) for i, t in enumerate(traj.times)]
         png = render_poses(poses, out / "poses.png")
+        console.print(f"poses rendered to {png}")
+        summary["turn"] = _whole_turn(cfg, out, llm, console)
         (out / "summary.json").write_text(json.dumps(summary, indent=1), encoding="utf-8")
-        console.print(f"poses rendered to {png}; summary in {out / 'summary.json'}")
+        console.print(f"summary in {out / 'summary.json'}")

@@ -29,6 +29,9 @@ from resinhr.timing.plan import Gesture, GesturePhase, SegmentGestures
 
 #: a key within this much (rad, every joint) of the rest pose ends a gesture
 REST_TOLERANCE = 0.05
+#: a stroke needs this much time from the segment start to be prepared; earlier words are only
+#: anchors when the segment has no later one (the stroke then lands late, and align records it)
+MIN_LEAD_S = 0.3
 #: a gesture whose farthest key is this close to rest is no gesture (noise, a hold)
 MIN_EXCURSION = 0.03
 
@@ -57,6 +60,17 @@ def gestures_from_timeline(
             cur = []
     if cur:
         groups.append(cur)
+    # the plan may end away from where it started: keys already at its final pose are the return to
+    # rest, which align adds itself at the speech end (kept, they would make the motion settle early)
+    final = tl.final_pose(start_pose)
+    final_vec = np.array([float(final[n]) for n in names])
+    to_final = np.abs(samp.q - final_vec[None, :]).max(axis=1)
+    while groups and to_final[groups[-1][-1]] <= REST_TOLERANCE:
+        if groups[-1][-1] == max(groups[-1], key=lambda i: dist[i]):
+            break  # the plan ends holding its stroke: that key is the stroke, not a return
+        groups[-1].pop()
+        if not groups[-1]:
+            groups.pop()
     scale = clip.duration / planned_duration if planned_duration > 0 else 1.0
     onsets = np.array([w.start for w in clip.words])
     used: set[int] = set()
@@ -69,7 +83,8 @@ def gestures_from_timeline(
         t = float(times[stroke]) * scale
         order = np.argsort(np.abs(onsets - t))
         # anchors must follow speaking order and stay distinct
-        word = next((int(w) for w in order if int(w) > last_word and int(w) not in used), None)
+        free = [int(w) for w in order if int(w) > last_word and int(w) not in used]
+        word = next((w for w in free if onsets[w] >= MIN_LEAD_S), free[0] if free else None)
         if word is None:
             continue
         used.add(word)
@@ -85,7 +100,6 @@ def gestures_from_timeline(
         gestures.append(Gesture(f"g{len(gestures)}", tuple(phases), word))
     if not gestures:
         return None
-    final = tl.final_pose(start_pose)
     return SegmentGestures(tuple(gestures), rest_pose={n: final[n] for n in names})
 
 

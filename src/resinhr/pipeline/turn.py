@@ -40,7 +40,7 @@ from resinhr.core.turn import UserTurn
 from resinhr.motion.timeline import Timeline, Trajectory
 from resinhr.motion.verifier import VerifyContext
 from resinhr.pipeline.assemble import concat_clips, concat_timelines, gestures_from_timeline, turn_aligned
-from resinhr.timing.align import AlignedSegment, Anchor, ScheduledKey, align
+from resinhr.timing.align import AlignedSegment, ScheduledKey, align
 from resinhr.timing.metrics import anchor_specs, jerk, tsa
 from resinhr.timing.plan import SegmentGestures
 
@@ -173,7 +173,8 @@ def _still(clip: SpeechClip, pose: Mapping[str, float], joints: tuple[str, ...],
     held = {j: float(pose[j]) for j in joints}
     tl = Timeline.hold(held, d, joints)
     key = ScheduledKey(d, held, "rest", None, True)
-    return AlignedSegment(tl, (key,), (Anchor("segment_end", 0, d, clip.duration),), 1.0, clip.duration, d, (1.0,),
+    # no anchors: nothing moves, so there is no motion instant to compare with the speech
+    return AlignedSegment(tl, (key,), (), 1.0, clip.duration, d, (1.0,),
                           (), clip.source, held, held, joints, SegmentGestures(()), clip, context=ctx)  # fmt: skip
 
 
