@@ -340,44 +340,12 @@ class TurnRunner:
             offset = 0.0
             t_align = 0.0
             for ps in plan.segments:
-                seg, g = ps.segment, ps.gesture
-                clip, synth_ms = clips[seg.index].result()
-                t = time.perf_counter()
-                note = ""
-                sg = gestures_from_timeline(g.timeline, g.start_pose or pose, clip, g.target_duration)
-                al: AlignedSegment | None = None
-                if sg is None:
-                    note = "the planned motion has no stroke to anchor: the segment is spoken still"
-                else:
-                    try:
-                        al = align(sg, clip, seg.arousal, cfg.timing, self.ctx.with_previous(pose), pose)
-                        n = len(sg.gestures)
-                        note = f"{n} stroke{'' if n == 1 else 's'} anchored to words"
-                    except TimingError as e:
-                        note = f"alignment failed ({e.message}): the segment is spoken still"
-                if al is None:
-                    al = _still(clip, pose, tuple(g.timeline.names) or ("HeadPitch",), self.ctx)
-                align_ms = (time.perf_counter() - t) * 1000
-                t_align += align_ms
-                segments.append(
-                    SegmentResult(
-                        seg.index,
-                        seg.text,
-                        seg.emotion.value,
-                        seg.valence,
-                        seg.arousal,
-                        seg.voice.to_dict(),
-                        offset,
-                        clip,
-                        g.target_duration,
-                        g,
-                        al,
-                        note,
-                        {"speech_ms": synth_ms, "gesture_ms": g.planning_s * 1000, "align_ms": align_ms},
-                    )
-                )
-                pose = {**pose, **al.timeline.final_pose(pose)}
-                offset = round(offset + max(clip.duration, al.timeline.duration), 4)
+                clip, synth_ms = clips[ps.segment.index].result()
+                sr = self._prepare(ps, clip, synth_ms, pose, offset)
+                segments.append(sr)
+                t_align += sr.latencies_ms["align_ms"]
+                pose = {**pose, **sr.aligned.timeline.final_pose(pose)}
+                offset = round(offset + max(clip.duration, sr.aligned.timeline.duration), 4)
             latencies["align_ms"] = t_align
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
@@ -401,7 +369,7 @@ class TurnRunner:
         said = list(result.speech.clip.words) if result.speech is not None else []
         words_spoken = [{"index": w.index, "text": w.text, "start": round(w.start, 4), "end": round(w.end, 4)}
                         for w in said]  # fmt: skip
-        metrics = self._metrics(segments, whole, result, monitor)
+        metrics = self._metrics(segments, whole, result, monitor.e_sync, len(monitor.decisions))
         latencies["total_ms"] = (time.perf_counter() - t_start) * 1000
         out = TurnResult(
             turn_id, kind, created, user_turn, reply, segments, timeline, clip, result, self.robot.name,
@@ -412,6 +380,34 @@ class TurnRunner:
             gate_checks, inputs,
         )  # fmt: skip
         return out
+
+    def _prepare(
+        self, ps: Any, clip: SpeechClip, synth_ms: float, pose: Mapping[str, float], offset: float
+    ) -> SegmentResult:
+        """A planned segment aligned on its clip, starting from ``pose``."""
+        seg, g = ps.segment, ps.gesture
+        pose = dict(pose)
+        t = time.perf_counter()
+        note = ""
+        sg = gestures_from_timeline(g.timeline, g.start_pose or pose, clip, g.target_duration)
+        al: AlignedSegment | None = None
+        if sg is None:
+            note = "the planned motion has no stroke to anchor: the segment is spoken still"
+        else:
+            try:
+                al = align(sg, clip, seg.arousal, self.config.timing, self.ctx.with_previous(pose), pose)
+                n = len(sg.gestures)
+                note = f"{n} stroke{'' if n == 1 else 's'} anchored to words"
+            except TimingError as e:
+                note = f"alignment failed ({e.message}): the segment is spoken still"
+        if al is None:
+            al = _still(clip, pose, tuple(g.timeline.names) or ("HeadPitch",), self.ctx)
+        align_ms = (time.perf_counter() - t) * 1000
+        return SegmentResult(
+            seg.index, seg.text, seg.emotion.value, seg.valence, seg.arousal, seg.voice.to_dict(), offset, clip,
+            g.target_duration, g, al, note,
+            {"speech_ms": synth_ms, "gesture_ms": g.planning_s * 1000, "align_ms": align_ms},
+        )  # fmt: skip
 
     def _perform(
         self, timeline: Timeline, clip: SpeechClip, whole: AlignedSegment, t_start: float
@@ -485,7 +481,9 @@ class TurnRunner:
         perf = {"result": result, "ready_to_start_ms": (started - t_ready) * 1000, "wall_ms": (t_end - t_ready) * 1000}
         return perf, monitor, decisions, (started - t_start) * 1000, checks[0]
 
-    def _metrics(self, segments: list[SegmentResult], whole: AlignedSegment, result: Any, monitor: Any) -> dict:
+    def _metrics(
+        self, segments: list[SegmentResult], whole: AlignedSegment, result: Any, e_sync: float, degradations: int
+    ) -> dict:
         """TSA per segment on its own stretch of the executed trajectory (a gesture repeated in a
         later segment would otherwise be found at its earlier occurrence), jerk, and e_sync (observed
         word onset minus the onset the motion was aligned to)."""
@@ -534,6 +532,6 @@ class TurnRunner:
             "tsa_ms": round(float(np.mean(offsets)) * 1000, 3) if offsets else None,
             "anchors": all_pairs,
             "jerk": round(jerk(executed).mean, 3),
-            "e_sync": round(monitor.e_sync, 6),
-            "degradations": len(monitor.decisions),
+            "e_sync": round(e_sync, 6),
+            "degradations": degradations,
         }
