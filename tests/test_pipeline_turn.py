@@ -21,10 +21,12 @@ from resinhr.robot.protocol import MotionProgress
 LINE = "That is wonderful news! Congratulations, you worked so hard for it. I am really proud of you today."
 
 
-@pytest.fixture(scope="module")
-def cfg(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+@pytest.fixture(scope="module", params=[True, False], ids=["overlapped", "plan-all"])
+def cfg(request, tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    # overlapped: one performance per segment while the next is planned; plan-all: one performance
     trace = tmp_path_factory.mktemp("trace") / "trace.sqlite"
-    return load_config(overrides={"llm": {"backend": "none"}, "pipeline": {"trace_path": str(trace)}}, environ={})
+    over = {"llm": {"backend": "none"}, "pipeline": {"trace_path": str(trace), "overlap": request.param}}
+    return load_config(overrides=over, environ={})
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +57,10 @@ def test_say_turn_is_three_continuous_segments_in_sync(said) -> None:  # type: i
     # absolute times, continuous: each segment starts where the previous one's speech and motion end
     assert segs[0].offset == 0.0
     for a, b in itertools.pairwise(segs):
-        assert b.offset == pytest.approx(a.offset + max(a.clip.duration, a.aligned.timeline.duration), abs=1e-4)
+        end = a.offset + max(a.clip.duration, a.aligned.timeline.duration)
+        # one performance: exactly there; one per segment: at the next motion cycle (the robot's own grid)
+        gap = 0.02 + 1e-4 if result.performance.timelines and len(result.performance.timelines) > 1 else 1e-4
+        assert end - 1e-4 <= b.offset <= end + gap
         # planned from the previous segment's final pose
         prev_final = a.aligned.timeline.final_pose(a.aligned.start_pose)
         for j, v in b.aligned.start_pose.items():
@@ -156,7 +161,10 @@ def test_interruption_mid_turn_records_the_words_actually_spoken(cfg) -> None:  
     holder: dict = {}
 
     def watch(ev) -> None:  # type: ignore[no-untyped-def]
-        if isinstance(ev, MotionProgress) and ev.offset >= stop_at and not holder.get("stopped"):
+        if not isinstance(ev, MotionProgress):
+            return
+        t0 = holder.setdefault("t0", ev.time)  # clock time: offsets restart with each performance
+        if ev.time - t0 >= stop_at and not holder.get("stopped"):
             holder["stopped"] = True
             holder["runner"].stop()
 

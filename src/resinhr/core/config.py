@@ -330,6 +330,11 @@ class TimingConfig(_Section):
 class PipelineConfig(_Section):
     """One turn end to end (``resinhr say`` / ``resinhr turn``) and its SQLite trace."""
 
+    overlap: bool = Field(
+        True,
+        description="perform segment i while segment i+1 is planned (one performance per segment); "
+        "false: plan the whole turn, then perform it as one",
+    )
     trace: bool = Field(True, description="record every turn in the trace database")
     trace_path: str | None = Field(
         None,

@@ -307,6 +307,10 @@ class TurnRunner:
         created = time.time()
         self._ensure_robot()
         start_pose = self.robot.angles()
+        if cfg.pipeline.overlap:
+            return self._run_overlapped(
+                user_turn, reply, kind, inputs, latencies, t_start, turn_id, created, start_pose
+            )
         clips: dict[int, Future[tuple[SpeechClip, float]]] = {}
         pool = ThreadPoolExecutor(1, thread_name_prefix="resinhr-tts")
         try:
@@ -380,6 +384,127 @@ class TurnRunner:
             gate_checks, inputs,
         )  # fmt: skip
         return out
+
+    def _run_overlapped(
+        self,
+        user_turn: UserTurn | None,
+        reply: Any,
+        kind: str,
+        inputs: dict[str, Any],
+        latencies: dict[str, float],
+        t_start: float,
+        turn_id: str,
+        created: float,
+        start_pose: dict[str, float],
+    ) -> TurnResult:
+        """Segment i is performed while a worker thread plans, synthesizes and aligns segment i+1.
+
+        Each segment is its own performance (speech and motion from one instant, its own
+        SyncMonitor); segment i+1 starts the moment segment i's ends, from the pose it ended in.
+        """
+        import asyncio
+        import queue
+
+        from resinhr.dialogue.turn import plan_turn
+
+        cfg = self.config
+        ready: queue.Queue[Any] = queue.Queue()
+        planned_at: dict[str, float] = {}
+
+        def produce() -> None:
+            async def go() -> None:
+                pose = dict(start_pose)
+                t0 = time.perf_counter()
+                async for ps in plan_turn(
+                    user_turn, None, cfg, reply=reply, planner=self.planner,
+                    durations=lambda s: float(self.durations.predict(s.text, s.voice)),
+                    previous_pose=start_pose, cancel=self.cancel,
+                ):  # fmt: skip
+                    clip, synth_ms = self._clip(ps.segment)
+                    sr = self._prepare(ps, clip, synth_ms, pose, 0.0)
+                    pose = {**pose, **sr.aligned.timeline.final_pose(pose)}
+                    ready.put((ps.reply, sr))
+                planned_at["dialogue_ms"] = (time.perf_counter() - t0) * 1000
+
+            try:
+                asyncio.run(go())
+                ready.put(None)
+            except BaseException as e:  # handed to the performing thread, which raises it
+                ready.put(e)
+
+        self.progress("planning and performing, segment by segment")
+        worker = threading.Thread(target=produce, name="resinhr-plan", daemon=True)
+        worker.start()
+        segments: list[SegmentResult] = []
+        perfs: list[Any] = []
+        monitors: list[Any] = []
+        decisions: list[Any] = []
+        gate_checks = 0
+        the_reply = reply
+        while True:
+            item = ready.get()
+            if item is None:
+                break
+            if isinstance(item, BaseException):
+                raise item
+            the_reply, sr = item
+            if self._stopped.is_set():
+                break
+            perf, monitor, decs, response_wall, checks = self._perform(
+                sr.aligned.timeline, sr.clip, sr.aligned, t_start
+            )
+            if not perfs:
+                latencies["plan_ready_to_start_ms"] = perf["ready_to_start_ms"]
+                latencies["response_ms"] = response_wall
+            latencies["perform_wall_ms"] = latencies.get("perform_wall_ms", 0.0) + perf["wall_ms"]
+            segments.append(sr)
+            perfs.append(perf["result"])
+            monitors.append(monitor)
+            decisions += decs
+            gate_checks += checks
+            if perf["result"].stop_reason != "completed":
+                break
+        self.cancel.cancel()  # nothing more is needed from the planner
+        worker.join(timeout=5.0)
+        if not perfs:
+            raise TurnInterruptedError("the turn was stopped while planning", "nothing was said or moved")
+        if "dialogue_ms" in planned_at:
+            latencies["dialogue_ms"] = planned_at["dialogue_ms"]
+        latencies["align_ms"] = sum(s.latencies_ms["align_ms"] for s in segments)
+        if the_reply is not None and any(c.latency_s for c in the_reply.calls):
+            latencies["reply_llm_ms"] = sum(c.latency_s for c in the_reply.calls) * 1000
+        t = time.perf_counter()
+        t0 = perfs[0].started_at
+        for sr, p in zip(segments, perfs, strict=True):
+            sr.offset = round(p.started_at - t0, 4)
+        last = segments[-1]
+        total = last.offset + max(last.clip.duration, last.aligned.timeline.duration)
+        offsets = [s.offset for s in segments]
+        timeline = concat_timelines(
+            [(s.offset, s.aligned.timeline, s.aligned.start_pose) for s in segments], start_pose
+        )
+        clip = concat_clips([s.clip for s in segments], offsets, total)
+        whole = turn_aligned([s.aligned for s in segments], offsets, timeline, clip)
+        result = _joined(perfs, segments, clip)
+        latencies["assemble_ms"] = (time.perf_counter() - t) * 1000
+        status = "interrupted" if result.stop_reason == "stopped" else result.stop_reason
+        said = list(result.speech.clip.words) if result.speech is not None else []
+        words_spoken = [{"index": w.index, "text": w.text, "start": round(w.start, 4), "end": round(w.end, 4)}
+                        for w in said]  # fmt: skip
+        pairs = [pair for m in monitors for pair in m._sync]
+        e_sync = float(np.mean([abs(a - b) for a, b in pairs])) if pairs else 0.0
+        metrics = self._metrics(segments, whole, result, e_sync, sum(len(m.decisions) for m in monitors))
+        latencies["total_ms"] = (time.perf_counter() - t_start) * 1000
+        trace = [
+            {"segment": i, **(ev.to_dict() if hasattr(ev, "to_dict") else
+                              {"kind": ev.kind, "time": round(ev.time, 4), **ev.detail})}
+            for i, m in enumerate(monitors) for ev in m.trace
+        ]  # fmt: skip
+        return TurnResult(
+            turn_id, kind, created, user_turn, the_reply, segments, timeline, clip, result, self.robot.name,
+            cfg.llm.backend, status, words_spoken, latencies, metrics, [d.to_dict() for d in decisions], trace,
+            gate_checks, inputs,
+        )  # fmt: skip
 
     def _prepare(
         self, ps: Any, clip: SpeechClip, synth_ms: float, pose: Mapping[str, float], offset: float
@@ -535,3 +660,63 @@ class TurnRunner:
             "e_sync": round(e_sync, 6),
             "degradations": degradations,
         }
+
+
+def _joined(perfs: list[Any], segments: list[SegmentResult], clip: SpeechClip) -> Any:
+    """Consecutive performances as one PerformanceResult on the first one's clock axis."""
+    from resinhr.core.speech import Playback, WordTiming
+    from resinhr.robot.protocol import ExecutedTrajectory, PerformanceResult
+
+    t0 = perfs[0].started_at
+    times: list[np.ndarray] = []
+    angles: list[np.ndarray] = []
+    commanded: list[np.ndarray] = []
+    events: list[SpeechEvent] = []
+    words: list[WordTiming] = []
+    timelines: list[tuple[float, Timeline]] = []
+    robot_events: list[Any] = []
+    base = 0
+    interrupted = False
+    for n, (p, s) in enumerate(zip(perfs, segments, strict=True)):
+        tr = p.trajectory
+        keep = np.ones(len(tr.times), dtype=bool)
+        if times and len(tr.times) and abs(tr.times[0] - times[-1][-1]) < 1e-9:
+            keep[0] = False  # the instant one performance ends is the next one's start
+        times.append(tr.times[keep])
+        angles.append(tr.angles[keep])
+        if tr.commanded is not None:
+            commanded.append(tr.commanded[keep])
+        for e in p.speech_events:
+            if (e.kind == "started" and n > 0) or (e.kind == "done" and n < len(perfs) - 1):
+                continue  # one turn: one start, one end
+            idx = None if e.index is None else e.index + base
+            events.append(SpeechEvent(e.kind, e.time, e.time - t0, idx, e.name))
+            interrupted |= e.kind == "interrupted"
+        if p.speech is not None:
+            shift = p.started_at - t0
+            for w in p.speech.clip.words:
+                words.append(WordTiming(w.index + base, w.text, w.start + shift, w.end + shift, 0, 0))
+        timelines += [(round(p.started_at - t0 + off, 4), tl) for off, tl in p.timelines]
+        robot_events += list(p.events)
+        base += len(s.clip.words)
+    said = SpeechClip(clip.text, clip.voice, clip.duration, tuple(words), (), "spoken", clip.backend)
+    last = perfs[-1]
+    playback = Playback(said, tuple(events), perfs[0].speech_started_at or t0, last.ended_at, interrupted)
+    stop = next((p.stop_reason for p in perfs if p.stop_reason != "completed"), "completed")
+    return PerformanceResult(
+        started_at=t0,
+        ended_at=last.ended_at,
+        stop_reason=stop,
+        trajectory=ExecutedTrajectory(
+            np.concatenate(times),
+            perfs[0].trajectory.names,
+            np.concatenate(angles),
+            t0,
+            np.concatenate(commanded) if len(commanded) == len(perfs) else None,
+        ),
+        motion_started_at=perfs[0].motion_started_at,
+        speech_started_at=perfs[0].speech_started_at,
+        speech=playback,
+        timelines=tuple(timelines),
+        events=tuple(robot_events),
+    )
