@@ -8,7 +8,7 @@
    the given line unless ``--llm`` names a model (the embedded llama.cpp takes minutes per reply on
    a 2-core CPU, so it is not the default here).
 
-Run: .venv/bin/python benchmarks/bench_pipeline.py [--runs N] [--llm none|llamacpp|openai]
+Run: .venv/bin/python benchmarks/bench_pipeline.py [--runs N] [--llm none|llamacpp|openai] [--plan-all]
 """
 
 from __future__ import annotations
@@ -42,9 +42,13 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=10)
     ap.add_argument("--llm", default="none")
+    ap.add_argument("--plan-all", action="store_true", help="pipeline.overlap = false: plan all, then perform once")
     args = ap.parse_args()
     print(f"machine: {machine()}")
-    cfg = load_config(overrides={"llm": {"backend": args.llm}, "pipeline": {"trace": False}})
+    mode = "plan all, then perform once" if args.plan_all else "overlapped: one performance per segment"
+    print(f"mode: {mode}")
+    over = {"llm": {"backend": args.llm}, "pipeline": {"trace": False, "overlap": not args.plan_all}}
+    cfg = load_config(overrides=over)
     t0 = time.perf_counter()
     runner = TurnRunner(cfg, clock=VirtualClock())
     runner.say("Hello there.", "NEUTRAL")  # loads the retriever's model, compiles the verifier's kernels

@@ -1,22 +1,22 @@
-"""One turn end to end: UserTurn → reply → per segment speech, gesture, alignment → one performance.
+"""One turn end to end: UserTurn → reply → per segment speech, gesture, alignment → performance.
 
-Order of work (``TurnRunner.run``):
+Per segment: the dialogue's gesture (``plan_turn``: the LLM's reply or the given line with
+llm = none, a verified gesture planned from the previous segment's final pose), its speech
+(espeak-ng; the duration model's predicted clip where the backend cannot synthesize), and
+``resinhr.timing.align`` on that clip (``assemble.gestures_from_timeline`` turns the planned
+keyframes into word-anchored gestures). Then, in one of two modes (``pipeline.overlap``):
 
-1. dialogue (``plan_turn_sync``): the reply (the LLM's, or the given line with llm = none) and a
-   verified gesture per segment, each planned from the previous segment's final pose; meanwhile a
-   worker thread synthesizes each segment's speech (espeak-ng; the duration model's predicted clip
-   where the backend cannot synthesize), so speech is ready when the gestures are;
-2. per segment, ``resinhr.timing.align`` on the actual clip (``assemble.gestures_from_timeline``
-   turns the planned keyframes into word-anchored gestures);
-3. the segments joined into one timeline and one clip, absolute from the utterance start;
-4. one performance on the robot: speech and motion from one start instant; a SyncMonitor over the
-   whole turn is fed by the robot's events and its decisions go to ``replace_remaining``.
+- overlapped (default): segment i is performed while a worker thread plans, synthesizes and aligns
+  segment i+1; each segment is its own performance (speech and motion from one instant, a
+  SyncMonitor fed by the robot's events) and starts the moment the previous one ends (on the
+  simulator, at its next motion cycle), from the pose it ended in;
+- plan all, then perform: the whole turn as one timeline and one clip, one performance, one
+  SyncMonitor over the whole turn (no start at each segment boundary, but nothing moves until the
+  last segment is planned).
 
-Everything is planned before the performance starts ("plan all, then perform"): the robot API takes
-one timeline and one utterance per performance, and a turn of separate performances would put a
-start skew and a pose hand-over at every segment boundary. ``stop()`` (Ctrl-C in the CLI) cancels
-planning, or silences speech and brakes every joint smoothly; the record keeps the words actually
-spoken.
+Either way the SyncMonitor's decisions go to ``replace_remaining``, the turn's timeline and speech
+are absolute from the utterance start, and ``stop()`` (Ctrl-C in the CLI) cancels planning or
+silences speech and brakes every joint smoothly; the record keeps the words actually spoken.
 """
 
 from __future__ import annotations
