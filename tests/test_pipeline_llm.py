@@ -1,0 +1,59 @@
+"""A whole turn whose reply and gestures come from an LLM (the loopback OpenAI-compatible server)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from dialogue_server import ScriptedLLMServer
+from resinhr.cli.main import main
+from resinhr.cli.speech import write_wav
+from resinhr.pipeline import TraceStore
+from resinhr.speech import make_tts, prosody_for
+
+
+@pytest.fixture()
+def server(monkeypatch, tmp_path):  # type: ignore[no-untyped-def]
+    s = ScriptedLLMServer()
+    monkeypatch.setenv("RESINHR_LLM__BASE_URL", s.base_url)
+    monkeypatch.setenv("RESINHR_LLM__DEADLINE_S", "5")
+    monkeypatch.setenv("RESINHR_DIALOGUE__RETRIEVER", "lexical")
+    monkeypatch.setenv("DASHSCOPE_API_KEY", "sk-test")
+    monkeypatch.setenv("RESINHR_DIALOGUE__DURATION_TOLERANCE", "1.5")
+    monkeypatch.setenv("RESINHR_PIPELINE__TRACE_PATH", str(tmp_path / "trace.sqlite"))
+    yield s
+    s.close()
+
+
+def test_turn_with_llm_reply_and_gestures(server, tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    segs = [
+        {"text": "That is fantastic news!", "emotion": "HAPPY", "emotion_words": ["fantastic"], "valence": 7,
+         "arousal": 6},
+        {"text": "You must be very proud of yourself.", "emotion": "HAPPY", "emotion_words": ["proud"],
+         "valence": 6, "arousal": 4},
+    ]  # fmt: skip
+    server.reply_script.append({"content": json.dumps({"segments": segs})})
+    motion = {"names": ["HeadPitch", "HeadYaw"], "times": [[0.5, 1.0, 1.5], [0.7, 1.5]],
+              "keys": [[-0.15, 0.05, -0.05], [0.3, 0.0]]}  # fmt: skip
+    for _ in segs:
+        server.gesture_script.append({"content": json.dumps(motion)})
+    clip = make_tts().synthesize("I got the job, I start on Monday!", prosody_for("HAPPY"))
+    wav = tmp_path / "user.wav"
+    write_wav(wav, clip.pcm, clip.sample_rate)
+    out = tmp_path / "turn"
+    code = main(["turn", "--audio", str(wav), "--llm", "openai", "--clock", "virtual", "--out", str(out), "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert code == 0
+    assert doc["reply"]["source"] == "llm" and doc["llm"] == "openai"
+    assert [s["text"] for s in doc["segments"]] == [s["text"] for s in segs]
+    assert [s["gesture"]["source"] for s in doc["segments"]] == ["llm", "llm"]
+    assert all(s["alignment"]["note"].endswith("anchored to words") for s in doc["segments"])
+    assert doc["metrics"]["tsa_ms"] < 20.0 and doc["status"] == "completed"
+    assert len(server.requests) == 3  # one reply, one gesture per segment
+    store = TraceStore(tmp_path / "trace.sqlite")
+    assert store.count("llm_calls", doc["id"]) == 3
+    calls = store._db.execute("SELECT channel, messages FROM llm_calls WHERE turn_id = ?", (doc["id"],)).fetchall()
+    assert sorted(c[0] for c in calls) == ["gesture", "gesture", "reply"]
+    assert all(json.loads(c[1]) for c in calls)  # the prompts are stored
+    store.close()
