@@ -7,6 +7,7 @@ import json
 
 import pytest
 
+from resinhr.cli.main import main
 from resinhr.core.config import load_config
 from resinhr.pipeline import TurnRunner
 from robot_support import standin
@@ -14,7 +15,7 @@ from robot_support import standin
 qi = pytest.importorskip("qi")
 
 
-def test_say_on_a_naoqi_standin_resyncs_through_replace_remaining() -> None:
+def test_say_on_a_naoqi_standin_resyncs_through_replace_remaining(tmp_path, monkeypatch, capsys) -> None:  # type: ignore[no-untyped-def]
     cfg = load_config(overrides={"llm": {"backend": "none"}, "pipeline": {"trace": False}}, environ={})
     from resinhr.robot.naoqi_robot import NaoqiRobot
 
@@ -27,8 +28,19 @@ def test_say_on_a_naoqi_standin_resyncs_through_replace_remaining() -> None:
             robot.close()
         s = qi.Session()
         s.connect(url)
-        methods = [c["method"] for c in json.loads(s.service("StandInLog").calls())]
+        log = s.service("StandInLog")
+        methods = [c["method"] for c in json.loads(log.calls())]
+        log.clear()
+        # the same through the command line: --robot naoqi --nao-ip HOST:PORT
+        monkeypatch.setenv("RESINHR_PIPELINE__TRACE_PATH", str(tmp_path / "trace.sqlite"))
+        host_port = url.removeprefix("tcp://")
+        code = main(["say", "Nice to meet you.", "--robot", "naoqi", "--nao-ip", host_port, "--llm", "none",
+                     "--out", str(tmp_path / "turn"), "--json"])  # fmt: skip
+        doc = json.loads(capsys.readouterr().out)
+        cli_methods = [c["method"] for c in json.loads(log.calls())]
         s.close()
+    assert code == 0 and doc["robot"] == "naoqi" and doc["status"] == "completed"
+    assert "say" in cli_methods and "angleInterpolationBezier" in cli_methods
     assert result.status == "completed" and result.robot == "naoqi"
     assert len(result.segments) == 2
     assert [w["text"] for w in result.words_spoken] == [w.text for w in result.clip.words]
