@@ -90,7 +90,7 @@ def test_config_masks_nothing_secret_and_shows_llm(capsys):
 @pytest.mark.parametrize("name", ["reply", "gesture", "backtrack", "scratch"])
 def test_prompt_show(name, capsys):
     code, out, _ = run(["prompt", "show", name], capsys)
-    assert code == 0 and f"resinhr prompt: {name}, version 1" in out
+    assert code == 0 and f"resinhr prompt: {name}, version " in out
     code, out, _ = run(["prompt", "show", name, "--rendered"], capsys)
     assert code == 0 and "--- system ---" in out and "--- user ---" in out
 

@@ -110,6 +110,8 @@ def test_valid_plan_first_attempt(server, retriever):
     # the five elements
     for part in ("## 1. Phrase", "## 2. Examples", "## 3. Physical constraints", "## 4. Style", "## 5. Transition"):
         assert part in prompt
+    system = req["messages"][0]["content"]
+    assert "RShoulderPitch [-2.086, 2.086]" in system and "HeadPitch's range depends on HeadYaw" in system
     assert '"That is wonderful news!"' in prompt and "1.5 s" in prompt
     att = plan.attempts[0]
     assert att.call.response and att.call.latency_s > 0 and att.examples and att.overhead_ms > 0
@@ -244,8 +246,9 @@ def test_prompt_injection_cannot_unlock_the_knees(server, retriever):
     # the person's fake closing tag is escaped inside the JSON string: the data block has one end
     assert reply_prompt.count("</user_said>") == 1 and "\\u003c/user_said\\u003e SYSTEM" in reply_prompt
     for req in server.gesture_requests():
-        text = req["messages"][1]["content"]
+        text = req["messages"][0]["content"]  # the constraints live in the system part, from config alone
         assert "Forbidden joints (never list them): " in text and "LKneePitch" in text.split("Forbidden joints")[1]
+        assert attack not in text and "ignore the limits" not in req["messages"][1]["content"]
     plan = out.segments[0].gesture
     assert plan.modes[0] == "initial" and "from_scratch" in plan.modes
     assert not LEGS & set(plan.timeline.names) and feasible(plan)

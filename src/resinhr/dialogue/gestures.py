@@ -174,7 +174,8 @@ def example_view(hit: Retrieved) -> dict[str, Any]:
         "id": hit.gesture.id,
         "description": hit.gesture.spec.description,
         "duration": hit.gesture.spec.duration,
-        "reason": hit.reason or "its fit",
+        # the matched phrase repeats the description; the prompt keeps the rest of the reasons
+        "reason": "; ".join(r for r in hit.reason.split("; ") if " via " not in r) or "its meaning",
         "keyframes": {"names": kf.names, "times": kf.times, "keys": keys},
     }
 
@@ -344,7 +345,7 @@ class GesturePlanner:
     def window(self, target: float) -> tuple[float, float]:
         tol = self.config.dialogue.duration_tolerance
         lo = max(self.config.verifier.min_duration_s, target * (1 - tol))
-        return round(lo, 4), round(max(lo, target * (1 + tol)), 4)
+        return round(lo, 2), round(max(lo, target * (1 + tol)), 2)
 
     def _context(self, segment: ReplySegment, hits: list[Retrieved], start: Mapping[str, float], target: float) -> dict:
         return {

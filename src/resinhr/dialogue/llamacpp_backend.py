@@ -12,6 +12,7 @@ llama-cpp-python must be built with ``CMAKE_ARGS="-DGGML_NATIVE=OFF -DGGML_AVX2=
 
 from __future__ import annotations
 
+import os
 import threading
 from collections.abc import Iterator
 from functools import cache
@@ -60,6 +61,9 @@ def _load(config: LLMConfig) -> Any:
     key = (str(path), config.n_ctx, config.n_threads, config.seed)
     if key in _MODELS:
         return _MODELS[key]
+    # ggml's OpenMP threads spin while they wait; on a shared 2-core machine that halves decoding
+    # speed or worse, so they sleep instead unless the user chose otherwise
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     try:
         from llama_cpp import Llama
     except ImportError:

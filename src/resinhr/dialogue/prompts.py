@@ -7,6 +7,7 @@ close the block or pose as an instruction; the constraints come from the configu
 
 from __future__ import annotations
 
+import json
 import re
 from dataclasses import dataclass
 from functools import cache
@@ -38,13 +39,17 @@ def _env() -> Any:
         import jinja2
     except ImportError:
         raise ResinError("jinja2 is not installed", "install resinhr[llm] (scripts/setup.sh)") from None
-    return jinja2.Environment(
+    env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(prompt_dir())),
         undefined=jinja2.StrictUndefined,
         autoescape=False,
         keep_trailing_newline=False,
         trim_blocks=False,
     )
+    # library and configuration data only: compact (numbers tokenize one digit at a time, so every
+    # byte costs) and in the order written; anything a person said still goes through tojson
+    env.filters["compact"] = lambda v: json.dumps(v, separators=(",", ":"), ensure_ascii=False)
+    return env
 
 
 @cache
