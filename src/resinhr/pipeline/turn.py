@@ -441,31 +441,37 @@ class TurnRunner:
         decisions: list[Any] = []
         gate_checks = 0
         the_reply = reply
-        while True:
-            item = ready.get()
-            if item is None:
-                break
-            if isinstance(item, BaseException):
-                raise item
-            the_reply, sr = item
-            if self._stopped.is_set():
-                break
-            perf, monitor, decs, response_wall, checks = self._perform(
-                sr.aligned.timeline, sr.clip, sr.aligned, t_start
-            )
-            if not perfs:
-                latencies["plan_ready_to_start_ms"] = perf["ready_to_start_ms"]
-                latencies["response_ms"] = response_wall
-            latencies["perform_wall_ms"] = latencies.get("perform_wall_ms", 0.0) + perf["wall_ms"]
-            segments.append(sr)
-            perfs.append(perf["result"])
-            monitors.append(monitor)
-            decisions += decs
-            gate_checks += checks
-            if perf["result"].stop_reason != "completed":
-                break
-        self.cancel.cancel()  # nothing more is needed from the planner
-        worker.join(timeout=5.0)
+        try:
+            while True:
+                item = ready.get()
+                if item is None:
+                    break
+                if isinstance(item, BaseException):
+                    if self._stopped.is_set() and not perfs:
+                        raise TurnInterruptedError("the turn was stopped while planning", "nothing was said or moved")
+                    if self._stopped.is_set():
+                        break  # planning was cancelled by stop(): keep what was performed
+                    raise item
+                the_reply, sr = item
+                if self._stopped.is_set():
+                    break
+                perf, monitor, decs, response_wall, checks = self._perform(
+                    sr.aligned.timeline, sr.clip, sr.aligned, t_start
+                )
+                if not perfs:
+                    latencies["plan_ready_to_start_ms"] = perf["ready_to_start_ms"]
+                    latencies["response_ms"] = response_wall
+                latencies["perform_wall_ms"] = latencies.get("perform_wall_ms", 0.0) + perf["wall_ms"]
+                segments.append(sr)
+                perfs.append(perf["result"])
+                monitors.append(monitor)
+                decisions += decs
+                gate_checks += checks
+                if perf["result"].stop_reason != "completed":
+                    break
+        finally:
+            self.cancel.cancel()  # nothing more is needed from the planner
+            worker.join(timeout=5.0)
         if not perfs:
             raise TurnInterruptedError("the turn was stopped while planning", "nothing was said or moved")
         if "dialogue_ms" in planned_at:
