@@ -4,6 +4,8 @@ times, so the SyncMonitor must resynchronize through replace_remaining (and the 
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 import pytest
 
@@ -38,7 +40,20 @@ def test_say_on_a_naoqi_standin_resyncs_through_replace_remaining(tmp_path, monk
                      "--out", str(tmp_path / "turn"), "--json"])  # fmt: skip
         doc = json.loads(capsys.readouterr().out)
         cli_methods = [c["method"] for c in json.loads(log.calls())]
+        sent = [c for c in json.loads(log.calls()) if c["method"] == "angleInterpolationBezier"]
+        log.clear()
+        # motion.py plays the turn on a NAO through qi: run it (its own process) against the stand-in
+        proc = subprocess.run([sys.executable, str(tmp_path / "turn" / "motion.py"), url],
+                              capture_output=True, text=True, timeout=60)  # fmt: skip
+        script_calls = json.loads(log.calls())
         s.close()
+    assert proc.returncode == 0, proc.stderr
+    script_methods = [c["method"] for c in script_calls]
+    assert "say" in script_methods and "angleInterpolationBezier" in script_methods
+    played = next(c for c in script_calls if c["method"] == "angleInterpolationBezier")
+    # the whole turn in one call; the robot was sent the same motion segment by segment
+    assert set(played["names"]) == {n for c in sent for n in c["names"]}
+    assert max(t[-1] for t in played["times"]) == pytest.approx(doc["duration"], abs=0.05)
     assert code == 0 and doc["robot"] == "naoqi" and doc["status"] == "completed"
     assert "say" in cli_methods and "angleInterpolationBezier" in cli_methods
     assert result.status == "completed" and result.robot == "naoqi"

@@ -19,7 +19,8 @@ def qi_script(result: Any, nao_url: str = "tcp://127.0.0.1:9559") -> str:
     (NAOqi 2.8) is reached through libqi, and starts say and angleInterpolationBezier together.
     """
     body = dump_choregraphe(result.timeline, "bezier", python=3)
-    lists = body[: body.index("try:")]
+    # the lists only: the ALProxy import and call are NAOqi 2.1's Python 2 SDK, not on a V6's python3
+    lists = body[: body.index("try:")].replace("from naoqi import ALProxy\n", "")
     text = json.dumps(result.clip.text, ensure_ascii=True)
     voice = result.segments[0].voice if result.segments else {}
     speed = round(100 * float(voice.get("rate", 1.0)))
