@@ -553,6 +553,8 @@ class TurnRunner:
         pending: list[Any] = []
         decisions: list[Any] = []
         first_wall: list[float] = []
+        # count the calls of the robot's own safety gate (the check that guards what is sent), so the
+        # record shows that every timeline sent, replacements included, went through it
         gate = getattr(self.robot, "gate", None)
         checks = [0]
         if gate is not None and not hasattr(gate, "_resinhr_counted"):
