@@ -296,7 +296,6 @@ class TurnRunner:
         latencies: dict[str, float],
         t_start: float,
     ) -> TurnResult:
-        from resinhr.dialogue.reply import given_reply  # noqa: F401  (the reply types, for readers)
         from resinhr.dialogue.turn import plan_turn_sync
 
         cfg = self.config
