@@ -212,3 +212,32 @@ def test_turn_from_a_synthesized_recording(cfg, tmp_path: Path, monkeypatch, cap
     assert (out / "turn.json").is_file() and (out / "motion.py").is_file()
     # with llm none and no line to say there is no one to write the reply
     assert main(["turn", "--audio", str(wav), "--llm", "none", "--clock", "virtual", "--out", str(out)]) == 2
+
+
+def test_ctrl_c_stops_a_real_clock_turn_smoothly(tmp_path: Path) -> None:
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "turn"
+    env = {**os.environ, "PYTHONUNBUFFERED": "1", "XDG_DATA_HOME": str(tmp_path / "data")}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "resinhr.cli.main", "say", LINE, "--llm", "none", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
+    )  # fmt: skip
+    assert proc.stdout is not None
+    for line in proc.stdout:
+        if "performing segment 1" in line:
+            break
+    time.sleep(0.4)  # into the second phrase, on the real clock
+    proc.send_signal(signal.SIGINT)
+    rest, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 0, rest
+    doc = json.loads((out / "turn.json").read_text())
+    assert doc["status"] == "interrupted"
+    spoken = [w["text"] for w in doc["words_spoken"]]
+    first = doc["segments"][0]["speech"]["words"]
+    assert len(first) < len(spoken) < len(LINE.split())
+    assert "stopped" in rest and "said" in rest

@@ -454,6 +454,7 @@ class TurnRunner:
                 the_reply, sr = item
                 if self._stopped.is_set():
                     break
+                self.progress(f"performing segment {sr.index}")
                 perf, monitor, decs, response_wall, checks = self._perform(
                     sr.aligned.timeline, sr.clip, sr.aligned, t_start
                 )
