@@ -422,7 +422,7 @@ class TurnRunner:
                     clip, synth_ms = self._clip(ps.segment)
                     sr = self._prepare(ps, clip, synth_ms, pose, 0.0)
                     pose = {**pose, **sr.aligned.timeline.final_pose(pose)}
-                    ready.put((ps.reply, sr))
+                    ready.put((ps.reply, sr, ps))
                 planned_at["dialogue_ms"] = (time.perf_counter() - t0) * 1000
 
             try:
@@ -451,9 +451,17 @@ class TurnRunner:
                     if self._stopped.is_set():
                         break  # planning was cancelled by stop(): keep what was performed
                     raise item
-                the_reply, sr = item
+                the_reply, sr, ps = item
                 if self._stopped.is_set():
                     break
+                actual = self.robot.angles()
+                drift = max((abs(actual[j] - v) for j, v in sr.aligned.start_pose.items() if j in actual), default=0.0)
+                if drift > 1e-3:
+                    # the robot is not where the plan assumed (a degradation changed the previous segment's
+                    # end): align again from where it is, so the gate is not asked for a jump
+                    note = f"re-aligned from the robot's pose ({drift:.3f} rad from the planned start)"
+                    sr = self._prepare(ps, sr.clip, sr.latencies_ms["speech_ms"], actual, 0.0)
+                    sr.align_note = f"{sr.align_note}; {note}"
                 self.progress(f"performing segment {sr.index}")
                 perf, monitor, decs, response_wall, checks = self._perform(
                     sr.aligned.timeline, sr.clip, sr.aligned, t_start
