@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 
 import pytest
 
@@ -57,3 +58,28 @@ def test_turn_with_llm_reply_and_gestures(server, tmp_path, capsys) -> None:  # 
     assert sorted(c[0] for c in calls) == ["gesture", "gesture", "reply"]
     assert all(json.loads(c[1]) for c in calls)  # the prompts are stored
     store.close()
+
+
+def test_stop_while_the_llm_plans_ends_the_turn_before_anything_moves(server) -> None:  # type: ignore[no-untyped-def]
+    import threading
+
+    from resinhr.core.clock import VirtualClock
+    from resinhr.core.config import load_config
+    from resinhr.pipeline import TurnInterruptedError, TurnRunner
+
+    # a gesture answer that streams slowly (the backend checks cancellation between pieces)
+    motion = {"names": ["HeadYaw"], "times": [[0.5, 1.0]], "keys": [[0.3, 0.0]]}
+    server.gesture_script.append({"chunk_delay": 1.0, "content": json.dumps(motion)})
+    cfg = load_config(overrides={"llm": {"backend": "openai"}})
+    runner = TurnRunner(cfg, clock=VirtualClock())
+    timer = threading.Timer(0.5, runner.stop)
+    timer.start()
+    t0 = time.perf_counter()
+    with pytest.raises(TurnInterruptedError):
+        runner.say("That is fantastic news!", "HAPPY")
+    assert time.perf_counter() - t0 < 4.0  # cancelled, not waited out
+    timer.cancel()
+    # nothing was performed: the simulator never left StandInit
+    pose = runner.robot.angles()
+    stand = runner.robot.servo.posture("StandInit")
+    assert max(abs(pose[j] - stand[j]) for j in stand) < 1e-9
