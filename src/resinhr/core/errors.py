@@ -44,6 +44,10 @@ class MotionFormatError(ResinError):
         self.violations = list(violations)
 
 
+class LibraryError(ResinError):
+    """A gesture library file or entry is missing, malformed or inconsistent."""
+
+
 class SpeechError(ResinError):
     """Speech cannot be produced: empty or unusable text, a TTS engine or a robot that fails."""
 
@@ -64,6 +68,26 @@ class AudioDeviceError(ResinError):
     """A microphone or a robot's audio service cannot be opened or stopped delivering audio."""
 
 
+class LLMError(ResinError):
+    """An LLM backend failed: unreachable, refused, too slow, cancelled or answered unusably."""
+
+
+class LLMUnavailableError(LLMError):
+    """The configured LLM cannot be reached or loaded (server down, no key, no model file)."""
+
+
+class LLMTimeoutError(LLMError):
+    """An LLM call ran past its deadline."""
+
+
+class LLMCancelledError(LLMError):
+    """An LLM call was cancelled by its caller (the turn was interrupted)."""
+
+
+class LLMResponseError(LLMError):
+    """The LLM answered, but not in the required form, even after being re-asked."""
+
+
 class RobotConnectionError(ResinError):
     """A robot cannot be reached, or its connection was lost while it was in use."""
 
@@ -81,7 +105,3 @@ class UnsafeMotionError(ResinError):
 
 class TimingError(ResinError):
     """Gestures cannot be aligned to speech: a bad gesture plan, an anchor word that is not spoken."""
-
-
-class LibraryError(ResinError):
-    """A gesture library file or entry is missing, malformed or inconsistent."""

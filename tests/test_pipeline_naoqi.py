@@ -1,0 +1,65 @@
+"""A turn on NaoqiRobot against the loopback qi stand-in: its speech drifts from the synthesized
+times, so the SyncMonitor must resynchronize through replace_remaining (and the gate sees it)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from resinhr.cli.main import main
+from resinhr.core.config import load_config
+from resinhr.pipeline import TurnRunner
+from robot_support import standin
+
+qi = pytest.importorskip("qi")
+
+
+def test_say_on_a_naoqi_standin_resyncs_through_replace_remaining(tmp_path, monkeypatch, capsys) -> None:  # type: ignore[no-untyped-def]
+    cfg = load_config(overrides={"llm": {"backend": "none"}, "pipeline": {"trace": False}}, environ={})
+    from resinhr.robot.naoqi_robot import NaoqiRobot
+
+    with standin(0.25) as (url, _):  # 0.25 s a word: far slower than espeak-ng's times
+        robot = NaoqiRobot(url, connect_timeout_s=3, call_timeout_s=3)
+        try:
+            runner = TurnRunner(cfg, robot=robot)
+            result = runner.say("That is wonderful news! I am really proud of you today.", "HAPPY")
+        finally:
+            robot.close()
+        s = qi.Session()
+        s.connect(url)
+        log = s.service("StandInLog")
+        methods = [c["method"] for c in json.loads(log.calls())]
+        log.clear()
+        # the same through the command line: --robot naoqi --nao-ip HOST:PORT
+        monkeypatch.setenv("RESINHR_PIPELINE__TRACE_PATH", str(tmp_path / "trace.sqlite"))
+        host_port = url.removeprefix("tcp://")
+        code = main(["say", "Nice to meet you.", "--robot", "naoqi", "--nao-ip", host_port, "--llm", "none",
+                     "--out", str(tmp_path / "turn"), "--json"])  # fmt: skip
+        doc = json.loads(capsys.readouterr().out)
+        cli_methods = [c["method"] for c in json.loads(log.calls())]
+        sent = [c for c in json.loads(log.calls()) if c["method"] == "angleInterpolationBezier"]
+        log.clear()
+        # motion.py plays the turn on a NAO through qi: run it (its own process) against the stand-in
+        proc = subprocess.run([sys.executable, str(tmp_path / "turn" / "motion.py"), url],
+                              capture_output=True, text=True, timeout=60)  # fmt: skip
+        script_calls = json.loads(log.calls())
+        s.close()
+    assert proc.returncode == 0, proc.stderr
+    script_methods = [c["method"] for c in script_calls]
+    assert "say" in script_methods and "angleInterpolationBezier" in script_methods
+    played = next(c for c in script_calls if c["method"] == "angleInterpolationBezier")
+    # the whole turn in one call; the robot was sent the same motion segment by segment
+    assert set(played["names"]) == {n for c in sent for n in c["names"]}
+    assert max(t[-1] for t in played["times"]) == pytest.approx(doc["duration"], abs=0.05)
+    assert code == 0 and doc["robot"] == "naoqi" and doc["status"] == "completed"
+    assert "say" in cli_methods and "angleInterpolationBezier" in cli_methods
+    assert result.status == "completed" and result.robot == "naoqi"
+    assert len(result.segments) == 2
+    assert [w["text"] for w in result.words_spoken] == [w.text for w in result.clip.words]
+    assert result.decisions and result.decisions[0]["kind"] in ("resync", "simplify")
+    sent = methods.count("angleInterpolationBezier")
+    assert sent == len(result.performance.timelines) == result.gate_checks >= 2
+    assert methods.index("say") < methods.index("angleInterpolationBezier")
