@@ -394,3 +394,14 @@ def test_turn_pipelines_segments_and_chains_poses(server, retriever):
 def test_make_llm_none_and_openai():
     assert make_llm(load_config(overrides={"llm": {"backend": "none"}}, environ={}).llm).name == "none"
     assert make_llm(load_config(overrides={"llm": {"backend": "openai"}}, environ={}).llm).name == "openai"
+
+
+def test_segment_budget_hands_over_to_the_composer(server, retriever):
+    bad = json.dumps({"names": ["HeadYaw"], "times": [[0.5, 1.0]], "keys": [[0.1]]})
+    for _ in range(4):
+        server.gesture_script.append({"delay": 0.5, "content": bad})
+    plan = planner_for(server, retriever, segment_budget_s=1.2).plan(segment(), None, 1.5)
+    llm_time = sum(a.call.latency_s for a in plan.attempts if a.call is not None)
+    assert llm_time < 1.6  # the last call's deadline was cut to what was left of the budget
+    assert plan.modes[-1] == "composer" and "planning budget ran out" in plan.attempts[-1].reason
+    assert 2 <= len(server.gesture_requests()) <= 3 and feasible(plan)

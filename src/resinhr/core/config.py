@@ -274,6 +274,9 @@ class DialogueConfig(_Section):
         "json", description="what the gesture prompt asks for: motion JSON or names/times/keys.append code"
     )
     max_attempts: int = Field(4, ge=1, le=10, description="LLM gesture attempts per segment before the composer")
+    segment_budget_s: float = Field(
+        60.0, gt=0.0, description="LLM time one segment's gestures may take before the composer plans it"
+    )
     duration_tolerance: float = Field(
         0.25, ge=0.0, le=2.0, description="a gesture may end this fraction before or after the phrase"
     )

@@ -411,8 +411,14 @@ class GesturePlanner:
         base: Timeline | None = None  # the latest readable motion, which a backtrack continues
         use_llm = not isinstance(self.llm, NoLLM)
         last_hits: list[Retrieved] = []
+        budget = self.config.dialogue.segment_budget_s
+        stop: str | None = None
         for number in range(1, self.config.dialogue.max_attempts + 1 if use_llm else 1):
             t0 = time.perf_counter()
+            remaining = budget - (t0 - t_start)
+            if remaining < 0.5:
+                stop = f"the segment's {budget:g} s planning budget ran out"
+                break
             if not attempts:
                 mode: Mode = "initial"
                 reason = "first attempt"
@@ -462,7 +468,11 @@ class GesturePlanner:
             schema = self._schema if self.config.dialogue.gesture_format == "json" else None
             try:
                 result = self.llm.chat(
-                    messages, schema=schema, max_tokens=self.config.llm.max_tokens_gesture, cancel=self.cancel
+                    messages,
+                    schema=schema,
+                    max_tokens=self.config.llm.max_tokens_gesture,
+                    deadline_s=min(self.config.llm.deadline_s, remaining),
+                    cancel=self.cancel,
                 )
             except LLMCancelledError:
                 raise
@@ -470,6 +480,7 @@ class GesturePlanner:
                 attempt.call = _call_record(self.llm, messages, None, str(e))
                 attempt.overhead_ms = overhead * 1000
                 attempts.append(attempt)
+                stop = "the LLM failed"
                 break  # the LLM cannot help now: the composer plans this segment
             attempt.call = _call_record(self.llm, messages, result, None)
             t1 = time.perf_counter()
@@ -496,24 +507,20 @@ class GesturePlanner:
             if attempt.feasible and base is not None:
                 source = {"initial": "llm", "backtrack": "llm+backtrack", "from_scratch": "llm+from_scratch"}[mode]
                 return self._done(segment, base, target_duration, source, attempts, start, t_start)
-        return self._fallback(segment, start, ctx, window, target_duration, attempts, t_start)
+        return self._fallback(segment, start, ctx, target_duration, attempts, t_start, stop)
 
     def _fallback(
         self,
         segment: ReplySegment,
         start: dict[str, float],
         ctx: VerifyContext,
-        window: tuple[float, float],
         target: float,
         attempts: list[GestureAttempt],
         t_start: float,
+        stop: str | None,
     ) -> GesturePlan:
         t0 = time.perf_counter()
-        why = (
-            "no LLM is configured"
-            if not attempts
-            else ("the LLM failed" if attempts[-1].call and attempts[-1].call.error else "attempts ran out")
-        )
+        why = stop or ("no LLM is configured" if not attempts else "attempts ran out")
         attempt = GestureAttempt(len(attempts) + 1, "composer", reason=f"{why}: the offline composer plans it")
         composed = self.composer.plan(segment, start, target)
         tl = composed.timeline

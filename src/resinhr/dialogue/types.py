@@ -81,7 +81,7 @@ def reply_schema(max_segments: int = 6) -> dict[str, Any]:
     }
 
 
-def gesture_schema(joints: list[str], max_keys: int = 10) -> dict[str, Any]:
+def gesture_schema(joints: list[str], max_joints: int = 8, max_keys: int = 6) -> dict[str, Any]:
     """The motion JSON a gesture answer must hold: NAOqi's triple with plain angles."""
     row = {"type": "array", "items": {"type": "number"}, "minItems": 1, "maxItems": max_keys}
     return {
@@ -91,11 +91,11 @@ def gesture_schema(joints: list[str], max_keys: int = 10) -> dict[str, Any]:
                 "type": "array",
                 "items": {"type": "string", "enum": joints},
                 "minItems": 1,
-                "maxItems": len(joints),
+                "maxItems": max_joints,
             },
-            # bounded lists keep a grammar-constrained small model from looping until max_tokens
-            "times": {"type": "array", "items": row, "minItems": 1, "maxItems": len(joints)},
-            "keys": {"type": "array", "items": row, "minItems": 1, "maxItems": len(joints)},
+            # bounded lists keep a grammar-constrained small model from filling arrays until max_tokens
+            "times": {"type": "array", "items": row, "minItems": 1, "maxItems": max_joints},
+            "keys": {"type": "array", "items": row, "minItems": 1, "maxItems": max_joints},
         },
         "required": ["names", "times", "keys"],
     }
