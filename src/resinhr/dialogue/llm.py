@@ -203,6 +203,9 @@ class BaseLLM:
                     time.sleep(wait)
                 continue
             _check_cancel(cancel)
+            if usage.finish_reason is None:
+                # the backend stopped reading because time ran out (or the stream broke): not an answer
+                deadline.check(f"the {self.name} LLM call")
             text = "".join(pieces)
             return ChatResult(
                 text=text,
