@@ -65,9 +65,15 @@ def overhead(retriever_backend: str) -> dict[str, float] | None:
     plan = planner.plan(seg, None, 2.0)
     assert plan.source == "llm" and plan.modes == ["initial"], plan.attempts[0].to_dict()
     name = getattr(planner.retriever, "name", retriever_backend)
-    stats = measure(lambda: planner.plan(seg, None, 2.0), repeats=100, warmup=5)
+    counter = iter(range(10**9))
+
+    def fresh() -> ReplySegment:
+        # a new phrase every time: the retriever caches a phrase's search for its replanning rounds
+        return ReplySegment(0, f"{seg.text} ({next(counter)})", seg.emotion, 7, 5, seg.voice)
+
+    stats = measure(lambda: planner.plan(fresh(), None, 2.0), repeats=100, warmup=5)
     report(f"plan one segment, LLM excluded ({name})", stats, 10.0)
-    inner = [planner.plan(seg, None, 2.0).attempts[0].overhead_ms for _ in range(50)]
+    inner = [planner.plan(fresh(), None, 2.0).attempts[0].overhead_ms for _ in range(50)]
     print(f"{'  of which retrieval+prompt+parse+verify':<48} p50 {statistics.median(inner):8.3f} ms")
     return stats
 

@@ -8,9 +8,11 @@ example of one.
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from collections.abc import Collection
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 from resinhr.motion.library import CATEGORIES, Gesture, GestureLibrary, default_library
 from resinhr.motion.retrieval import Retriever
@@ -44,8 +46,11 @@ class MotionRetriever:
     """The motion package's Retriever behind the planner's protocol; ``retriever`` is shared with
     the offline composer so that the library is indexed once."""
 
-    def __init__(self, retriever: Retriever) -> None:
+    def __init__(self, retriever: Retriever, cache_size: int = 64) -> None:
         self.retriever = retriever
+        self._cache: OrderedDict[tuple[Any, ...], list[Retrieved]] = OrderedDict()
+        self._cache_size = cache_size
+        self._lock = threading.Lock()
 
     @property
     def name(self) -> str:
@@ -63,6 +68,22 @@ class MotionRetriever:
         if k <= 0:
             return []
         emo = emotion if emotion and emotion.upper() != "UNKNOWN" else None
+        key = (text, emo, valence, arousal)
+        # one search serves a segment's from-scratch rounds too: embedding the query is most of its cost
+        with self._lock:
+            ranked = self._cache.get(key)
+            if ranked is not None:
+                self._cache.move_to_end(key)
+        if ranked is None or len(ranked) < 3 * k:
+            res = self.retriever.search(text, 3 * k, emo, valence, arousal, categories=_SHOWN)
+            ranked = [Retrieved(h.gesture, float(h.score), "; ".join(h.reasons)) for h in res.hits]
+            with self._lock:
+                self._cache[key] = ranked
+                while len(self._cache) > self._cache_size:
+                    self._cache.popitem(last=False)
+        left = [r for r in ranked if r.gesture.id not in exclude]
+        if len(left) >= k:
+            return left[:k]
         res = self.retriever.search(text, k, emo, valence, arousal, categories=_SHOWN, exclude=tuple(exclude))
         return [Retrieved(h.gesture, float(h.score), "; ".join(h.reasons)) for h in res.hits]
 
