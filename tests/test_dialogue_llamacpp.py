@@ -52,3 +52,24 @@ def test_missing_gguf_is_a_clear_error(tmp_path):
     cfg = load_config(overrides={"llm": {"gguf_path": str(tmp_path / "none.gguf")}}, environ={})
     with pytest.raises(LLMUnavailableError, match="does not exist"):
         LlamaCppLLM(cfg.llm)
+
+
+def test_deadline_aborts_a_long_prompt_evaluation(llm):
+    import time
+
+    from resinhr.core.errors import LLMTimeoutError
+
+    long_prompt = "Here is a list of numbers to read carefully: " + ", ".join(str(i) for i in range(200))
+    t0 = time.monotonic()
+    with pytest.raises(LLMTimeoutError):
+        llm.chat([{"role": "user", "content": long_prompt}], max_tokens=8, deadline_s=0.3)
+    assert time.monotonic() - t0 < 2.0  # stopped inside the prompt evaluation, not after it
+    r = llm.chat([{"role": "user", "content": "Say yes."}], max_tokens=4, temperature=0.0)
+    assert r.text  # the model is usable again after the abort
+
+
+def test_a_prompt_beyond_the_context_is_a_clear_error(llm):
+    from resinhr.core.errors import LLMError
+
+    with pytest.raises(LLMError, match=r"raise llm.n_ctx"):
+        llm.chat([{"role": "user", "content": "word " * 3000}], max_tokens=4)

@@ -218,8 +218,8 @@ def sample_messages(name: str, config: ResinConfig) -> list[dict[str, str]]:
         return reply_messages(turn, None, config)
     seg = ReplySegment(0, "That sounds like a nice scene.", Emotion.HAPPY, 7.0, 5.0, prosody_for("HAPPY", 7, 5))
     planner = make_planner(config, NoLLM(), make_retriever("lexical"))
-    hits = planner._retrieve(seg, ())
-    ctx = planner._context(seg, hits, planner.vctx.body.posture("StandInit"), 1.51)
+    hits = planner.retrieve(seg, ())
+    ctx = planner.prompt_context(seg, hits, planner.vctx.body.posture("StandInit"), 1.51)
     if name == "gesture":
         return render("gesture", **ctx)
     v = Violation(ViolationKind.SPEED, "RShoulderPitch moves at 9.1 rad/s at t=0.42 s, over its 5.9 rad/s limit")

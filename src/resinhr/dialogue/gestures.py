@@ -347,7 +347,9 @@ class GesturePlanner:
         lo = max(self.config.verifier.min_duration_s, target * (1 - tol))
         return round(lo, 2), round(max(lo, target * (1 + tol)), 2)
 
-    def _context(self, segment: ReplySegment, hits: list[Retrieved], start: Mapping[str, float], target: float) -> dict:
+    def prompt_context(
+        self, segment: ReplySegment, hits: list[Retrieved], start: Mapping[str, float], target: float
+    ) -> dict:
         return {
             "format": self.config.dialogue.gesture_format,
             "segment": {
@@ -368,7 +370,7 @@ class GesturePlanner:
             "window": self.window(target),
         }
 
-    def _retrieve(self, segment: ReplySegment, exclude: Collection[str]) -> list[Retrieved]:
+    def retrieve(self, segment: ReplySegment, exclude: Collection[str]) -> list[Retrieved]:
         k = self.config.dialogue.top_k
         if k <= 0:
             return []
@@ -428,11 +430,11 @@ class GesturePlanner:
             if mode == "backtrack":
                 hits = last_hits  # a local correction keeps the examples it was built on
             else:
-                hits = self._retrieve(segment, shown if mode == "from_scratch" else ())
+                hits = self.retrieve(segment, shown if mode == "from_scratch" else ())
                 shown |= {h.gesture.id for h in hits}
             last_hits = hits
             attempt.examples = [ExampleRef(h.gesture.id, h.score, h.reason) for h in hits]
-            pctx = self._context(segment, hits, start, target_duration)
+            pctx = self.prompt_context(segment, hits, start, target_duration)
             prefix: Timeline | None = None
             if mode == "initial":
                 messages = render("gesture", **pctx)

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from resinhr.core.config import LLMConfig
-from resinhr.core.errors import LLMUnavailableError, ModelUnavailableError
+from resinhr.core.errors import LLMError, LLMUnavailableError, ModelUnavailableError
 from resinhr.dialogue.llm import BaseLLM, CancelToken, Deadline, Messages, Usage
 
 _LOCK = threading.Lock()
@@ -121,7 +121,16 @@ class LlamaCppLLM(BaseLLM):
         if self.config.seed is not None:
             kwargs["seed"] = self.config.seed
         usage = Usage(completion_tokens=0)
-        with _LOCK:
+
+        def stop() -> bool:
+            return (cancel is not None and cancel.cancelled) or deadline.remaining <= 0
+
+        # another call holds the model: wait no longer than this call may take
+        if not _LOCK.acquire(timeout=max(deadline.remaining, 0.0)):
+            return
+        state = _abort_state(llm)
+        state["check"] = stop
+        try:
             it = llm.create_chat_completion(**kwargs)
             try:
                 for chunk in it:
@@ -132,10 +141,46 @@ class LlamaCppLLM(BaseLLM):
                     if text:
                         usage.completion_tokens = (usage.completion_tokens or 0) + 1
                         yield text
-                    if (cancel is not None and cancel.cancelled) or deadline.remaining <= 0:
+                    if stop():
                         return
             finally:
                 close = getattr(it, "close", None)
                 if close is not None:
                     close()
+        except ValueError as e:
+            if "context window" in str(e):
+                raise LLMError(f"llama.cpp: {e}", "raise llm.n_ctx or shorten the prompt (dialogue.top_k)") from None
+            raise
+        except RuntimeError:
+            if not stop():
+                raise
+            # llama_decode was aborted mid-prompt: the context's cached tokens are no longer known
+            llm.reset()
+            return
+        finally:
+            state["check"] = None
+            _LOCK.release()
         yield usage
+
+
+def _abort_state(llm: Any) -> dict[str, Any]:
+    """A per-model abort hook: llama.cpp polls it during decoding, so that a deadline or a
+    cancellation also stops a long prompt evaluation, which yields no token to check between."""
+    state = getattr(llm, "_resinhr_abort", None)
+    if state is not None:
+        return state
+    state = {"check": None}
+    try:
+        import llama_cpp
+
+        def poll(_data: Any) -> bool:
+            check = state["check"]
+            return bool(check is not None and check())
+
+        cb = llama_cpp.ggml_abort_callback(poll)
+        llama_cpp.llama_set_abort_callback(llm._ctx.ctx, cb, None)
+        state["callback"] = cb  # the C side holds a pointer: keep the ctypes object alive
+    except (AttributeError, ImportError, TypeError):
+        pass  # an older binding without the hook: deadlines are then checked between tokens only
+    llm._resinhr_abort = state
+    return state
