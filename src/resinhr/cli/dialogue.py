@@ -127,14 +127,18 @@ def format_plan(turn: UserTurn, plan: Any, config: ResinConfig, out: Path | None
         )
         for a in g.attempts:
             call = a.call
-            latency = f", LLM {call.latency_s:.2f} s" if call is not None else ""
-            err = f", error: {call.error}" if call is not None and call.error else ""
-            verdict = (
-                "feasible"
-                if a.feasible
-                else (f"parse failed: {a.parse_error}" if a.parse == "failed" else f"{len(a.violations)} violations")
-            )
-            lines.append(f"      #{a.number} {a.mode}: {verdict}{latency}{err}  ({a.reason})")
+            if call is not None and call.error and a.parse == "skipped":
+                verdict, latency = f"LLM failed: {call.error}", ""
+            else:
+                latency = f", LLM {call.latency_s:.2f} s" if call is not None else ""
+                if a.feasible:
+                    verdict = "feasible"
+                elif a.parse == "failed":
+                    verdict = f"parse failed: {a.parse_error}"
+                else:
+                    kinds = sorted({v.kind.value for v in a.violations})
+                    verdict = f"{len(a.violations)} violations ({', '.join(kinds)})"
+            lines.append(f"      #{a.number} {a.mode}: {verdict}{latency}  ({a.reason})")
     ttfs = plan.time_to_first_segment_s
     lines.append(f"time to first segment {ttfs:.2f} s, whole plan {plan.total_s:.2f} s")
     if out is not None:
