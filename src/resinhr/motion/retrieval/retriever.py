@@ -186,7 +186,7 @@ class Retriever:
 
     def build_index(self) -> None:
         """Load the vectors from the cache, or embed every text and write the cache."""
-        if self.kind != "embedding" or self.load_index():
+        if self.kind != "embedding" or self._index.vectors is not None or self.load_index():
             return
         t0 = time.perf_counter()
         v = self.encoder.encode(self._index.texts)
@@ -213,7 +213,8 @@ class Retriever:
             self.build_index()
             assert idx.vectors is not None
             q = self.encoder.encode([query])[0]
-            sims = idx.vectors @ q
+            # einsum runs single-threaded: BLAS threads on a busy 2-core machine made this 5-10x slower
+            sims = np.einsum("ij,j->i", idx.vectors, q)
             best = np.maximum.reduceat(sims, idx.starts)
             # which text won, for the reasons: the first text whose similarity equals its gesture's best
             hit = sims >= best[idx.owner] - 1e-7
