@@ -174,6 +174,10 @@ async def plan_turn(
 
         reply = await asyncio.to_thread(_reply_streaming, user_turn, history, config, planner.llm, cancel, on_token)
     assert reply is not None
+    if len(reply.segments) > 1:
+        # the later segments' examples are looked up while the first one's LLM call runs, so that
+        # retrieval (mostly embedding the phrase) is off their critical path
+        threading.Thread(target=_prefetch, args=(planner, reply.segments[1:]), daemon=True).start()
     pose = dict(previous_pose) if previous_pose else None
     first = True
     for seg in reply.segments:
@@ -191,6 +195,14 @@ async def plan_turn(
         item = PlannedSegment(seg, plan, time.perf_counter() - t0, reply, reused)
         first = False
         yield item
+
+
+def _prefetch(planner: GesturePlanner, segments: list[ReplySegment]) -> None:
+    for seg in segments:
+        try:
+            planner.retrieve(seg, ())
+        except Exception:  # a warm-up only: the planner retrieves for itself if this failed
+            return
 
 
 def _same(a: ReplySegment | None, b: ReplySegment) -> bool:
