@@ -347,7 +347,9 @@ class GesturePlanner:
         lo = max(self.config.verifier.min_duration_s, target * (1 - tol))
         return round(lo, 2), round(max(lo, target * (1 + tol)), 2)
 
-    def _context(self, segment: ReplySegment, hits: list[Retrieved], start: Mapping[str, float], target: float) -> dict:
+    def prompt_context(
+        self, segment: ReplySegment, hits: list[Retrieved], start: Mapping[str, float], target: float
+    ) -> dict:
         return {
             "format": self.config.dialogue.gesture_format,
             "segment": {
@@ -368,7 +370,7 @@ class GesturePlanner:
             "window": self.window(target),
         }
 
-    def _retrieve(self, segment: ReplySegment, exclude: Collection[str]) -> list[Retrieved]:
+    def retrieve(self, segment: ReplySegment, exclude: Collection[str]) -> list[Retrieved]:
         k = self.config.dialogue.top_k
         if k <= 0:
             return []
@@ -411,8 +413,14 @@ class GesturePlanner:
         base: Timeline | None = None  # the latest readable motion, which a backtrack continues
         use_llm = not isinstance(self.llm, NoLLM)
         last_hits: list[Retrieved] = []
+        budget = self.config.dialogue.segment_budget_s
+        stop: str | None = None
         for number in range(1, self.config.dialogue.max_attempts + 1 if use_llm else 1):
             t0 = time.perf_counter()
+            remaining = budget - (t0 - t_start)
+            if remaining < 0.5:
+                stop = f"the segment's {budget:g} s planning budget ran out"
+                break
             if not attempts:
                 mode: Mode = "initial"
                 reason = "first attempt"
@@ -422,11 +430,11 @@ class GesturePlanner:
             if mode == "backtrack":
                 hits = last_hits  # a local correction keeps the examples it was built on
             else:
-                hits = self._retrieve(segment, shown if mode == "from_scratch" else ())
+                hits = self.retrieve(segment, shown if mode == "from_scratch" else ())
                 shown |= {h.gesture.id for h in hits}
             last_hits = hits
             attempt.examples = [ExampleRef(h.gesture.id, h.score, h.reason) for h in hits]
-            pctx = self._context(segment, hits, start, target_duration)
+            pctx = self.prompt_context(segment, hits, start, target_duration)
             prefix: Timeline | None = None
             if mode == "initial":
                 messages = render("gesture", **pctx)
@@ -462,7 +470,11 @@ class GesturePlanner:
             schema = self._schema if self.config.dialogue.gesture_format == "json" else None
             try:
                 result = self.llm.chat(
-                    messages, schema=schema, max_tokens=self.config.llm.max_tokens_gesture, cancel=self.cancel
+                    messages,
+                    schema=schema,
+                    max_tokens=self.config.llm.max_tokens_gesture,
+                    deadline_s=min(self.config.llm.deadline_s, remaining),
+                    cancel=self.cancel,
                 )
             except LLMCancelledError:
                 raise
@@ -470,6 +482,7 @@ class GesturePlanner:
                 attempt.call = _call_record(self.llm, messages, None, str(e))
                 attempt.overhead_ms = overhead * 1000
                 attempts.append(attempt)
+                stop = "the LLM failed"
                 break  # the LLM cannot help now: the composer plans this segment
             attempt.call = _call_record(self.llm, messages, result, None)
             t1 = time.perf_counter()
@@ -496,24 +509,20 @@ class GesturePlanner:
             if attempt.feasible and base is not None:
                 source = {"initial": "llm", "backtrack": "llm+backtrack", "from_scratch": "llm+from_scratch"}[mode]
                 return self._done(segment, base, target_duration, source, attempts, start, t_start)
-        return self._fallback(segment, start, ctx, window, target_duration, attempts, t_start)
+        return self._fallback(segment, start, ctx, target_duration, attempts, t_start, stop)
 
     def _fallback(
         self,
         segment: ReplySegment,
         start: dict[str, float],
         ctx: VerifyContext,
-        window: tuple[float, float],
         target: float,
         attempts: list[GestureAttempt],
         t_start: float,
+        stop: str | None,
     ) -> GesturePlan:
         t0 = time.perf_counter()
-        why = (
-            "no LLM is configured"
-            if not attempts
-            else ("the LLM failed" if attempts[-1].call and attempts[-1].call.error else "attempts ran out")
-        )
+        why = stop or ("no LLM is configured" if not attempts else "attempts ran out")
         attempt = GestureAttempt(len(attempts) + 1, "composer", reason=f"{why}: the offline composer plans it")
         composed = self.composer.plan(segment, start, target)
         tl = composed.timeline
