@@ -14,7 +14,7 @@ makes "hold where you are" always feasible and repair total.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
@@ -377,6 +377,19 @@ class _Verifier:
         lo, hi = cs.joint_extremes
         return float(lo[i]), float(hi[i])
 
+    def _angle_matrix(self, cs: Any, ts: np.ndarray, joints: Sequence[str]) -> np.ndarray:
+        """Angles (frames × joints) of ``joints`` at ``ts``; still joints hold the start pose."""
+        idx = {n: i for i, n in enumerate(cs.joints)}
+        out = np.empty((len(ts), len(joints)))
+        moving = [k for k, j in enumerate(joints) if j in idx]
+        for k, j in enumerate(joints):
+            if j not in idx:
+                out[:, k] = self.start[j]
+        if moving:
+            (q,) = cs.evaluate(ts, 0, np.array([idx[joints[k]] for k in moving]))
+            out[:, moving] = q
+        return out
+
     def _coupled_safe(self, cs: Any, c: Any) -> bool:
         """True when the joint's whole span fits the tightest coupled bounds over the driver's span:
         then no sample can break them and the curves need not be sampled."""
@@ -434,9 +447,7 @@ class _Verifier:
         else:
             # the usual case: legs in their stance, head and arms through the compiled loop
             stance = tuple(self.start[s.joint] for c in legs for s in CHAIN_BY_NAME[c].steps)
-            names = fastcheck.geometry().joints
-            cols = self._positions(cs, ts, list(names))
-            angles = np.stack([cols[j] for j in names], axis=1)
+            angles = self._angle_matrix(cs, ts, fastcheck.geometry().joints)
             clear, margins = fastcheck.check_frames(angles, _stance(stance), far)
         if self.ctx.check_collision:
             self._collisions(clear, ts)

@@ -66,6 +66,8 @@ def run(Q, step_offset, step_axis, chain_first, tip_offset, mass_step, mass, mas
     rot = np.empty((S, 3, 3))  # rot[k, :, j] is column j of frame k's orientation
     tips = np.empty((C, 3))
     ends = np.empty((K, 2, 3))
+    half = np.empty(K)
+    reach2 = np.empty(P)
     R = np.empty((3, 3))
     p = np.empty(3)
     for i in range(n):
@@ -110,26 +112,26 @@ def run(Q, step_offset, step_axis, chain_first, tip_offset, mass_step, mass, mas
                         ends[j, e, r] = tips[ref, r]
                     else:
                         ends[j, e, r] = cap_offset[j, e, r]
+        if i == 0:
+            # capsule axes are rigid links: their half-lengths, hence each pair's sphere reach, are
+            # the same in every frame
+            for j in range(K):
+                lx = ends[j, 1, 0] - ends[j, 0, 0]
+                ly = ends[j, 1, 1] - ends[j, 0, 1]
+                lz = ends[j, 1, 2] - ends[j, 0, 2]
+                half[j] = 0.5 * np.sqrt(lx * lx + ly * ly + lz * lz)
+            for q in range(P):
+                reach = half[pair_a[q]] + half[pair_b[q]] + cap_radius[pair_a[q]] + cap_radius[pair_b[q]] + far
+                reach2[q] = reach * reach
         for q in range(P):
             a = pair_a[q]
             b = pair_b[q]
-            # bounding spheres first: most pairs are far apart most of the time
+            # bounding spheres first (squared, no root): most pairs are far apart most of the time
             dcx = (ends[a, 0, 0] + ends[a, 1, 0] - ends[b, 0, 0] - ends[b, 1, 0]) * 0.5
             dcy = (ends[a, 0, 1] + ends[a, 1, 1] - ends[b, 0, 1] - ends[b, 1, 1]) * 0.5
             dcz = (ends[a, 0, 2] + ends[a, 1, 2] - ends[b, 0, 2] - ends[b, 1, 2]) * 0.5
-            lax = ends[a, 1, 0] - ends[a, 0, 0]
-            lay = ends[a, 1, 1] - ends[a, 0, 1]
-            laz = ends[a, 1, 2] - ends[a, 0, 2]
-            lbx = ends[b, 1, 0] - ends[b, 0, 0]
-            lby = ends[b, 1, 1] - ends[b, 0, 1]
-            lbz = ends[b, 1, 2] - ends[b, 0, 2]
             rr = cap_radius[a] + cap_radius[b]
-            gap = (
-                np.sqrt(dcx * dcx + dcy * dcy + dcz * dcz)
-                - 0.5 * (np.sqrt(lax * lax + lay * lay + laz * laz) + np.sqrt(lbx * lbx + lby * lby + lbz * lbz))
-                - rr
-            )
-            if gap >= far:
+            if dcx * dcx + dcy * dcy + dcz * dcz >= reach2[q]:
                 clear[q, i] = far
             else:
                 clear[q, i] = min(segdist(ends, a, b) - rr, far)
