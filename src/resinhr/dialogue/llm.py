@@ -8,6 +8,7 @@ between tokens, and a record of the call (time to first token, tokens, retries) 
 
 from __future__ import annotations
 
+import abc
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -127,7 +128,7 @@ class LLM(Protocol):
     ) -> Iterator[str]: ...
 
 
-class BaseLLM:
+class BaseLLM(abc.ABC):
     """Shared call loop. Subclasses implement ``_stream`` yielding text pieces and finally a Usage."""
 
     name = "base"
@@ -137,6 +138,7 @@ class BaseLLM:
     def __init__(self, config: LLMConfig) -> None:
         self.config = config
 
+    @abc.abstractmethod
     def _stream(
         self,
         messages: Messages,
@@ -146,7 +148,7 @@ class BaseLLM:
         deadline: Deadline,
         cancel: CancelToken | None,
     ) -> Iterator[str | Usage]:
-        raise NotImplementedError
+        """Yield the answer's text pieces as they arrive, then one Usage."""
 
     def chat(
         self,
