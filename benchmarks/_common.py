@@ -21,7 +21,11 @@ def machine() -> str:
         pass
     import numpy
 
-    return f"{platform.system()} {platform.machine()}, {cpu}, {os.cpu_count()} CPUs, Python {platform.python_version()}, numpy {numpy.__version__}"
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return (
+        f"{platform.system()} {platform.machine()}, {cpu}, {os.cpu_count()} CPUs, Python {platform.python_version()}, "
+        f"numpy {numpy.__version__}, load {load:.1f}"
+    )
 
 
 def measure(fn: Callable[[], object], repeats: int = 200, warmup: int = 10) -> dict[str, float]:

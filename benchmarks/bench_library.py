@@ -17,10 +17,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import random
 import statistics
+import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -28,21 +27,11 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).parent))
+from _common import machine
 from resinhr.motion.composer import Composer, ComposerOptions, Segment, WordTiming
 from resinhr.motion.library import load_library
 from resinhr.motion.retrieval import Retriever, evaluate, load_evalset, model_available
-
-
-def machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as f:
-            names = [ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name")]
-            cpu = names[0] if names else cpu
-    except OSError:
-        pass
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return f"{platform.platform()}; Python {platform.python_version()}; {os.cpu_count()} CPUs; {cpu}; load {load:.1f}"
 
 
 def measure(fn: Callable[[], object], runs: int, warmup: int = 5) -> list[float]:

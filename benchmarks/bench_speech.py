@@ -10,31 +10,22 @@ from __future__ import annotations
 
 import argparse
 import difflib
-import os
-import platform
 import re
 import statistics
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).parent))
+from _common import machine
 from resinhr.core.config import load_config
 from resinhr.core.speech import SpeechClip, VoiceSettings
 from resinhr.speech.calibration import collect_samples, evaluate, load_model
 from resinhr.speech.corpus import load_corpus
 from resinhr.speech.espeak import EspeakTTS
 from resinhr.speech.prosody import prosody_for
-
-
-def machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as f:
-            names = [ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name")]
-            cpu = names[0] if names else cpu
-    except OSError:
-        pass
-    return f"{platform.platform()}; Python {platform.python_version()}; {os.cpu_count()} CPUs; {cpu}"
 
 
 def bench_rtf(tts: EspeakTTS, runs: int) -> None:
