@@ -19,6 +19,7 @@ import numpy as np
 
 from resinhr.core.config import PerceptionConfig
 from resinhr.core.errors import AudioDeviceError
+from resinhr.robot import qi_session
 
 #: ALAudioDevice's channel codes for setClientPreferences (0 is all four, at 48 kHz only).
 CHANNEL_CODES = {"left": 1, "right": 2, "front": 3, "rear": 4}
@@ -74,17 +75,9 @@ class NaoMicrophone:
             self._queue.put_nowait(x.astype(np.float32) / 32768.0)
 
     def __enter__(self) -> NaoMicrophone:
-        try:
-            import qi
-        except ImportError:
-            raise AudioDeviceError("the qi package is not installed", "pip install 'resinhr[perception]'") from None
-        session = qi.Session()
-        try:
-            session.connect(self.url)
-        except RuntimeError as e:
-            raise AudioDeviceError(
-                f"cannot reach NAOqi at {self.url}: {e}", "check the robot's address and that NAOqi runs"
-            ) from None
+        session = qi_session.connect(self.url, AudioDeviceError)
+        import qi  # present: connect() above has said so otherwise
+
         self._session = session
         try:
             self._device = session.service("ALAudioDevice")

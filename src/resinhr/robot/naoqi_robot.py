@@ -48,6 +48,7 @@ from resinhr.core.speech import Mark, Playback, SpeechClip, SpeechEvent, VoiceSe
 from resinhr.motion.formats.naoqi_args import to_naoqi_args
 from resinhr.motion.timeline import Timeline, Track
 from resinhr.motion.verifier import VerifyContext
+from resinhr.robot import qi_session
 from resinhr.robot.body import NaoBody, default_body
 from resinhr.robot.protocol import (
     ConnectionLost,
@@ -175,23 +176,7 @@ class NaoqiRobot:
         if self._svc:
             return
         if self._session is None:
-            try:
-                import qi
-            except ImportError:
-                raise RobotConnectionError("the qi package is missing", "pip install qi (Python 3.11)") from None
-            session = qi.Session()
-            fut = session.connect(self.url, _async=True)
-            fut.wait(max(1, round(self.connect_timeout_s * 1000)))
-            if not fut.isFinished():
-                fut.cancel()
-                raise RobotConnectionError(
-                    f"NAOqi at {self.url} did not answer within {self.connect_timeout_s:g} s",
-                    "check the robot's address, that it is on and on this network",
-                )
-            if fut.hasError():
-                raise RobotConnectionError(
-                    f"cannot reach NAOqi at {self.url}: {fut.error()}", "check the robot's address and that it is on"
-                )
+            session = qi_session.connect(self.url, RobotConnectionError, self.connect_timeout_s)
             self._session = session
         for name in ("ALMotion", "ALTextToSpeech", "ALMemory", "ALRobotPosture"):
             self._svc[name] = self._service(name, required=True)

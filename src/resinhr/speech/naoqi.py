@@ -21,6 +21,7 @@ from typing import Any
 from resinhr.core.clock import Clock, RealClock
 from resinhr.core.errors import SpeechError
 from resinhr.core.speech import Mark, Playback, SpeechClip, SpeechEvent, VoiceSettings, WordTiming
+from resinhr.robot import qi_session
 from resinhr.speech.playback import EventCallback
 from resinhr.speech.text import (
     MarkRequest,
@@ -107,17 +108,7 @@ class NaoqiTTS:
 
     def _services(self) -> tuple[Any, Any]:
         if self._session is None:
-            try:
-                import qi
-            except ImportError:
-                raise SpeechError("the qi package is missing", "pip install qi (Python 3.11)") from None
-            session = qi.Session()
-            try:
-                session.connect(self.url)
-            except RuntimeError as e:
-                raise SpeechError(
-                    f"cannot reach NAOqi at {self.url}: {e}", "check the robot's address and that it is on"
-                ) from None
+            session = qi_session.connect(self.url, SpeechError)
             self._session = session
         try:
             return self._session.service("ALTextToSpeech"), self._session.service("ALMemory")
