@@ -37,11 +37,12 @@ def free_port() -> int:
 
 
 @contextlib.contextmanager
-def standin(seconds_per_word: float = 0.04) -> Iterator[tuple[str, subprocess.Popen]]:
-    """A NAOqi stand-in on a free loopback port: yields its URL and the process."""
+def standin(seconds_per_word: float = 0.04, script: Path = STANDIN) -> Iterator[tuple[str, subprocess.Popen]]:
+    """A NAOqi stand-in (``script PORT SECONDS_PER_WORD``) on a free loopback port: yields its URL and
+    the process."""
     port = free_port()
     proc = subprocess.Popen(
-        [sys.executable, str(STANDIN), str(port), str(seconds_per_word)],
+        [sys.executable, str(script), str(port), str(seconds_per_word)],
         stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import socket
-import subprocess
-import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -17,6 +14,7 @@ from resinhr.core.errors import SpeechError
 from resinhr.speech.naoqi import NaoqiTTS
 from resinhr.speech.prosody import prosody_for
 from resinhr.speech.text import parse_marks
+from robot_support import free_port, standin
 
 qi = pytest.importorskip("qi")
 
@@ -24,42 +22,10 @@ STANDIN = Path(__file__).with_name("speech_naoqi_standin.py")
 SECONDS_PER_WORD = 0.04
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture(scope="module")
 def robot() -> Iterator[str]:
-    port = free_port()
-    proc = subprocess.Popen(
-        [sys.executable, str(STANDIN), str(port), str(SECONDS_PER_WORD)],
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.DEVNULL,
-        text=True,
-    )
-    ready = threading.Event()
-
-    def wait_ready() -> None:
-        # qi logs to stdout too: look for our line among its warnings, then keep draining the pipe.
-        for line in proc.stdout:  # type: ignore[union-attr]
-            if line.strip() == "ready":
-                ready.set()
-
-    threading.Thread(target=wait_ready, daemon=True).start()
-    if not ready.wait(10):
-        proc.kill()
-        pytest.fail("the NAOqi stand-in did not start within 10 s")
-    try:
-        yield f"tcp://127.0.0.1:{port}"
-    finally:
-        proc.stdin.close()  # type: ignore[union-attr]
-        try:
-            proc.wait(5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+    with standin(SECONDS_PER_WORD, STANDIN) as (url, _proc):
+        yield url
 
 
 @pytest.fixture(scope="module")
