@@ -353,14 +353,9 @@ class _Verifier:
         return np.unique(np.concatenate([np.arange(n) / rate, keys, [d]]))
 
     def _positions(self, cs: Any, ts: np.ndarray, joints: list[str]) -> dict[str, np.ndarray]:
-        """Angles of ``joints`` at ``ts``: sampled for moving joints, the start pose for still ones."""
-        idx = {n: i for i, n in enumerate(cs.joints)}
-        moving = [j for j in joints if j in idx]
-        out = {j: np.full(len(ts), self.start[j]) for j in joints if j not in idx}
-        if moving:
-            (q,) = cs.evaluate(ts, 0, np.array([idx[j] for j in moving]))
-            out.update({j: q[:, k] for k, j in enumerate(moving)})
-        return out
+        """Angles of ``joints`` at ``ts`` by name (see ``_angle_matrix``)."""
+        m = self._angle_matrix(cs, ts, joints)
+        return {j: m[:, k] for k, j in enumerate(joints)}
 
     def _moving_joints(self) -> set[str]:
         """Joints whose curve leaves the start pose (a track that only repeats it changes nothing)."""
