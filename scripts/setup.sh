@@ -4,11 +4,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$(pwd)
-EXTRAS=${RESINHR_EXTRAS:-dev,speech-eval,perception,retrieval,llm}
+EXTRAS=${RESINHR_EXTRAS:-dev,speech-eval,perception,retrieval,llm,web}
 PY=${PYTHON:-python3}
 
 # Debian packages the tests and demo use; installed only when missing and when we may.
-APT_PACKAGES=(${RESINHR_APT_PACKAGES:-alsa-utils espeak-ng libportaudio2})
+APT_PACKAGES=(${RESINHR_APT_PACKAGES:-alsa-utils espeak-ng libportaudio2 chromium})
 missing=()
 for p in "${APT_PACKAGES[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
 if [ ${#missing[@]} -gt 0 ]; then
