@@ -46,7 +46,7 @@ def motion():
 def test_reply_over_http_writes_plan_and_motion(server, tmp_path, capsys):
     server.reply_script.append({"content": reply("That is great to hear!")})
     server.gesture_script.append({"content": motion()})
-    code, out, err = run(["reply", "I got the job!", "--llm", "openai", "--out", str(tmp_path)], capsys)
+    code, out, err = run(["plan", "I got the job!", "--llm", "openai", "--out", str(tmp_path)], capsys)
     assert code == 0, err
     assert "That is great to hear!" in out and "#1 initial: feasible" in out and "time to first segment" in out
     plan = json.loads((tmp_path / "plan.json").read_text())
@@ -61,14 +61,14 @@ def test_reply_over_http_writes_plan_and_motion(server, tmp_path, capsys):
 
 
 def test_reply_with_no_llm_needs_a_line(capsys):
-    code, _, err = run(["reply", "hello", "--llm", "none"], capsys)
+    code, _, err = run(["plan", "hello", "--llm", "none"], capsys)
     assert code == 2 and "--say" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
 
 
 def test_reply_with_no_llm_and_a_given_line(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("RESINHR_DIALOGUE__RETRIEVER", "lexical")
     code, out, err = run(
-        ["reply", "hello there", "--llm", "none", "--say", "Hello! Nice to meet you.", "--out", str(tmp_path)], capsys
+        ["plan", "hello there", "--llm", "none", "--say", "Hello! Nice to meet you.", "--out", str(tmp_path)], capsys
     )
     assert code == 0, err
     assert "reply (given)" in out and "composer" in out
@@ -78,7 +78,7 @@ def test_reply_with_no_llm_and_a_given_line(tmp_path, capsys, monkeypatch):
 def test_unreachable_llm_is_one_line(capsys, monkeypatch):
     monkeypatch.setenv("RESINHR_LLM__BASE_URL", "http://127.0.0.1:9/v1")
     monkeypatch.setenv("RESINHR_LLM__MAX_RETRIES", "0")
-    code, _, err = run(["reply", "hello", "--llm", "openai"], capsys)
+    code, _, err = run(["plan", "hello", "--llm", "openai"], capsys)
     assert code == 2 and "cannot reach" in err and "llm.base_url" in err and "Traceback" not in err
 
 
@@ -105,7 +105,7 @@ def test_prompt_show_unknown(capsys):
 def test_respond_hears_audio_then_plans(server, tmp_path, capsys):
     server.reply_script.append({"content": reply("I hear you loud and clear.", "NEUTRAL", 2, 1)})
     server.gesture_script.append({"content": motion()})
-    code, _, err = run(["respond", "--audio", str(ALSA), "--llm", "openai", "--out", str(tmp_path)], capsys)
+    code, _, err = run(["plan", "--audio", str(ALSA), "--llm", "openai", "--out", str(tmp_path)], capsys)
     assert code == 0, err
     plan = json.loads((tmp_path / "plan.json").read_text())
     assert plan["user_turn"]["transcript"] and plan["segments"][0]["text"] == "I hear you loud and clear."

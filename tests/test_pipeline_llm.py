@@ -43,7 +43,7 @@ def test_turn_with_llm_reply_and_gestures(server, tmp_path, capsys) -> None:  # 
     wav = tmp_path / "user.wav"
     write_wav(wav, clip.pcm, clip.sample_rate)
     out = tmp_path / "turn"
-    code = main(["turn", "--audio", str(wav), "--llm", "openai", "--clock", "virtual", "--out", str(out), "--json"])
+    code = main(["respond", "--audio", str(wav), "--llm", "openai", "--clock", "virtual", "--out", str(out), "--json"])
     doc = json.loads(capsys.readouterr().out)
     assert code == 0
     assert doc["reply"]["source"] == "llm" and doc["llm"] == "openai"

@@ -197,7 +197,7 @@ def test_turn_from_a_synthesized_recording(cfg, tmp_path: Path, monkeypatch, cap
     write_wav(wav, clip.pcm, clip.sample_rate)
     monkeypatch.setenv("RESINHR_PIPELINE__TRACE_PATH", cfg.pipeline.trace_path)
     out = tmp_path / "turn"
-    code = main(["turn", "--audio", str(wav), "--llm", "none", "--clock", "virtual", "--out", str(out), "--json",
+    code = main(["respond", "--audio", str(wav), "--llm", "none", "--clock", "virtual", "--out", str(out), "--json",
                  "--say", "That is great news, congratulations! You must be thrilled."])  # fmt: skip
     assert code == 0
     doc = json.loads(capsys.readouterr().out)
@@ -211,7 +211,7 @@ def test_turn_from_a_synthesized_recording(cfg, tmp_path: Path, monkeypatch, cap
     )
     assert (out / "turn.json").is_file() and (out / "motion.py").is_file()
     # with llm none and no line to say there is no one to write the reply
-    assert main(["turn", "--audio", str(wav), "--llm", "none", "--clock", "virtual", "--out", str(out)]) == 2
+    assert main(["respond", "--audio", str(wav), "--llm", "none", "--clock", "virtual", "--out", str(out)]) == 2
 
 
 def test_ctrl_c_stops_a_real_clock_turn_smoothly(tmp_path: Path) -> None:
@@ -241,3 +241,18 @@ def test_ctrl_c_stops_a_real_clock_turn_smoothly(tmp_path: Path) -> None:
     first = doc["segments"][0]["speech"]["words"]
     assert len(first) < len(spoken) < len(LINE.split())
     assert "stopped" in rest and "said" in rest
+
+
+def test_respond_to_typed_words(cfg, tmp_path: Path, monkeypatch, capsys) -> None:  # type: ignore[no-untyped-def]
+    monkeypatch.setenv("RESINHR_PIPELINE__TRACE_PATH", cfg.pipeline.trace_path)
+    out = tmp_path / "turn"
+    code = main(["respond", "--text", "My cat died this morning.", "--say", "I am so sorry. That is very sad.",
+                 "--llm", "none", "--clock", "virtual", "--out", str(out), "--json"])  # fmt: skip
+    assert code == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["kind"] == "text" and doc["user_turn"]["transcript"] == "My cat died this morning."
+    assert doc["user_turn"]["valence"] < 0  # read from the words alone
+    assert [s["text"] for s in doc["segments"]] == ["I am so sorry.", "That is very sad."]
+    # neither or both of --audio / --text is a clear error
+    assert main(["respond", "--llm", "none", "--say", "Hi."]) == 2
+    assert "--audio FILE or their words with --text" in capsys.readouterr().err

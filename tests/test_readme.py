@@ -33,3 +33,15 @@ def test_quick_start_has_exactly_two_commands():
     assert [c.split()[0] for c in commands] == ["./scripts/demo.sh", "./scripts/test.sh"]
     ci = (Path(__file__).parents[1] / ".ci/run").read_text()
     assert "scripts/test.sh" in ci
+
+
+def test_every_command_in_the_reference_exists():
+    import typer.main
+
+    from resinhr.cli.main import app
+
+    block = README.split("## Command line", 1)[1].split("```", 2)[1]
+    listed = {m.group(1) for m in re.finditer(r"resinhr ([a-z][a-z-]*)", block)}
+    group = typer.main.get_command(app)
+    registered = set(group.commands)  # type: ignore[attr-defined]
+    assert listed and listed <= registered, sorted(listed - registered)

@@ -1,7 +1,7 @@
-"""`resinhr reply TEXT`, `resinhr respond --audio FILE` and `resinhr prompt show NAME`.
+"""`resinhr plan TEXT | --audio FILE` and `resinhr prompt show NAME`.
 
-Both planning commands print the plan (reply segments with emotion, valence, arousal and voice; per
-segment the gesture's summary, attempts and recovery modes) and, with ``--out DIR``, write
+The planning command prints the plan (reply segments with emotion, valence, arousal and voice; per
+segment the gesture's summary, attempts and recovery modes) and, with ``--out DIR``, writes
 ``plan.json`` (everything, prompts and raw answers included) and ``segment-N.json`` motion files.
 """
 
@@ -40,7 +40,7 @@ def text_turn(text: str, config: ResinConfig) -> UserTurn:
     from resinhr.perception.text_affect import analyze_text
 
     if not text.strip():
-        raise ResinError("the user's text is empty", 'give what the person said, e.g. resinhr reply "hello"')
+        raise ResinError("the user's text is empty", 'give what the person said, e.g. resinhr plan "hello"')
     fused = fuse(None, analyze_text(text, config.perception.fusion), config.perception.fusion)
     return UserTurn(
         transcript=" ".join(text.split()),
@@ -150,9 +150,12 @@ def register(app: typer.Typer) -> None:
     prompt_app = typer.Typer(help="The LLM prompt templates.", no_args_is_help=True)
     app.add_typer(prompt_app, name="prompt")
 
-    @app.command("reply")
-    def reply_command(
-        text: Annotated[str, typer.Argument(help="what the person said")],
+    @app.command("plan")
+    def plan_command(
+        text: Annotated[str | None, typer.Argument(help="what the person said (or --audio)")] = None,
+        audio: Annotated[
+            Path | None, typer.Option("--audio", help="the person's speech (WAV, FLAC, …) instead of TEXT")
+        ] = None,
         out: OutOpt = None,
         llm: LLMOpt = None,
         say: SayOpt = None,
@@ -160,25 +163,19 @@ def register(app: typer.Typer) -> None:
         as_json: JsonOpt = False,
         config: ConfigOpt = None,
     ) -> None:
-        """Plan the robot's reply and gestures to typed TEXT (emotion read from the words)."""
+        """Plan the robot's reply and gestures to TEXT or AUDIO, without performing them."""
         cfg = _config(config, llm)
-        _run(text_turn(text, cfg), cfg, say, out, session, as_json)
+        if (text is None) == (audio is None):
+            raise ResinError(
+                "give either what the person said (TEXT) or a recording (--audio FILE), not both or neither",
+                'e.g. resinhr plan "I passed my exam" or resinhr plan --audio user.wav',
+            )
+        if audio is not None:
+            from resinhr.perception import perceive_file
 
-    @app.command("respond")
-    def respond_command(
-        audio: Annotated[Path, typer.Option("--audio", help="the person's speech (WAV, FLAC, …)")],
-        out: OutOpt = None,
-        llm: LLMOpt = None,
-        say: SayOpt = None,
-        session: SessionOpt = None,
-        as_json: JsonOpt = False,
-        config: ConfigOpt = None,
-    ) -> None:
-        """Hear AUDIO (speech emotion recognition), then plan the reply and gestures."""
-        from resinhr.perception import perceive_file
-
-        cfg = _config(config, llm)
-        turn = perceive_file(audio, cfg.perception)
+            turn = perceive_file(audio, cfg.perception)
+        else:
+            turn = text_turn(str(text), cfg)
         _run(turn, cfg, say, out, session, as_json)
 
     @prompt_app.command("show")

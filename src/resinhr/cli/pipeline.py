@@ -1,8 +1,7 @@
-"""`resinhr say`, `resinhr turn`, `resinhr history`, `resinhr show`: whole turns on the robot.
+"""`resinhr say`, `resinhr respond`, `resinhr history`, `resinhr show`: whole turns on the robot.
 
-``say TEXT`` animates the robot's given line; ``turn --audio FILE`` is a whole turn from a
-recording (``respond`` is the dialogue's plan-only command, so the performing one is ``turn``).
-Both plan, align, perform on the robot (the simulator by default), write the turn folder
+``say TEXT`` animates the robot's given line; ``respond --audio FILE`` (or ``--text``) is a whole
+turn from a recording or typed words (``resinhr plan`` plans without performing). Both plan, align, perform on the robot (the simulator by default), write the turn folder
 (``--out``, docs/turn-files.md) and record the turn in the trace database.
 """
 
@@ -195,9 +194,12 @@ def register(app: typer.Typer) -> None:
         else:
             summary(result, console)
 
-    @app.command("turn")
-    def turn_command(
-        audio: Annotated[Path, typer.Option("--audio", help="the person's speech (WAV, FLAC, …)")],
+    @app.command("respond")
+    def respond_command(
+        audio: Annotated[Path | None, typer.Option("--audio", help="the person's speech (WAV, FLAC, …)")] = None,
+        text: Annotated[
+            str | None, typer.Option("--text", help="what the person said, typed (emotion read from the words)")
+        ] = None,
         say: Annotated[
             str | None, typer.Option("--say", help="the robot's line (skips the reply LLM; needed with --llm none)")
         ] = None,
@@ -209,11 +211,23 @@ def register(app: typer.Typer) -> None:
         as_json: JsonOpt = False,
         config: ConfigOpt = None,
     ) -> None:
-        """A whole turn from AUDIO: hear it, reply, plan gestures, align and perform on the robot."""
+        """A whole turn: hear AUDIO (or read TEXT), reply, plan gestures, align and perform on the robot."""
+        if (audio is None) == (text is None):
+            raise ResinError(
+                "give the person's speech with --audio FILE or their words with --text, one of the two",
+                'e.g. resinhr respond --audio user.wav, or resinhr respond --text "I passed my exam!"',
+            )
         cfg = _config(config, llm, robot, nao_ip)
         console = Console(highlight=False, stderr=as_json, width=150)
         runner = _runner(cfg, clock, console)
-        result = perform_turn(runner, cfg, lambda r: r.respond(audio, say), out or Path("out/turn"))
+        if audio is not None:
+            action = lambda r: r.respond(audio, say)  # noqa: E731
+        else:
+            from resinhr.cli.dialogue import text_turn
+
+            turn = text_turn(str(text), cfg)
+            action = lambda r: r.respond_turn(turn, say, kind="text")  # noqa: E731
+        result = perform_turn(runner, cfg, action, out or Path("out/turn"))
         if as_json:
             typer.echo(json.dumps(result.to_dict(), indent=1, ensure_ascii=False))
         else:

@@ -331,7 +331,7 @@ class TimingConfig(_Section):
 
 
 class PipelineConfig(_Section):
-    """One turn end to end (``resinhr say`` / ``resinhr turn``) and its SQLite trace."""
+    """One turn end to end (``resinhr say`` / ``respond`` / ``chat``) and its SQLite trace."""
 
     overlap: bool = Field(
         True,

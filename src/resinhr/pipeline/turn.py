@@ -192,9 +192,11 @@ class TurnRunner:
         trace: Any = None,
         on_event: Callable[[Any], None] | None = None,
         progress: Callable[[str], None] | None = None,
+        conversation: Any = None,
     ) -> None:
         from resinhr.dialogue.gestures import make_planner
         from resinhr.dialogue.llm import CancelToken, make_llm
+        from resinhr.dialogue.reply import Conversation
         from resinhr.speech import duration_model, make_tts
 
         self.config = config or load_config()
@@ -216,6 +218,9 @@ class TurnRunner:
         self._stopped = threading.Event()
         self._performing = threading.Event()
         self._connected = False
+        # what the person said and what the robot actually said, across this runner's turns: the
+        # reply channel sees it, so a chat is one conversation and not a row of first meetings
+        self.conversation = conversation if conversation is not None else Conversation()
 
     # -- control ----------------------------------------------------------------------------------
 
@@ -257,9 +262,24 @@ class TurnRunner:
         lat = {"perception_ms": (time.perf_counter() - t0) * 1000}
         return self._reply_and_run(turn, say, "respond", {"audio": str(audio), "say": say}, lat, t0)
 
-    def respond_turn(self, turn: UserTurn, say: str | None = None, kind: str = "text") -> TurnResult:
-        t0 = time.perf_counter()
-        return self._reply_and_run(turn, say, kind, {"transcript": turn.transcript, "say": say}, {}, t0)
+    def respond_turn(
+        self,
+        turn: UserTurn,
+        say: str | None = None,
+        kind: str = "text",
+        *,
+        t_start: float | None = None,
+        latencies: dict[str, float] | None = None,
+    ) -> TurnResult:
+        """A whole turn for a perceived (or typed) UserTurn.
+
+        ``t_start`` (``time.perf_counter``) is when the turn began for the person — a live chat
+        passes the instant the end of their utterance was detected, so ``response_ms`` covers
+        perception too; ``latencies`` adds stages measured before this call (``perception_ms``).
+        """
+        t0 = time.perf_counter() if t_start is None else t_start
+        inputs = {"transcript": turn.transcript, "say": say}
+        return self._reply_and_run(turn, say, kind, inputs, dict(latencies or {}), t0)
 
     def _reply_and_run(
         self, turn: UserTurn, say: str | None, kind: str, inputs: dict[str, Any], lat: dict[str, float], t0: float
@@ -307,8 +327,8 @@ class TurnRunner:
         self._ensure_robot()
         start_pose = self.robot.angles()
         if cfg.pipeline.overlap:
-            return self._run_overlapped(
-                user_turn, reply, kind, inputs, latencies, t_start, turn_id, created, start_pose
+            return self._remember(
+                self._run_overlapped(user_turn, reply, kind, inputs, latencies, t_start, turn_id, created, start_pose)
             )
         clips: dict[int, Future[tuple[SpeechClip, float]]] = {}
         pool = ThreadPoolExecutor(1, thread_name_prefix="resinhr-tts")
@@ -321,7 +341,7 @@ class TurnRunner:
             t = time.perf_counter()
             plan = plan_turn_sync(
                 user_turn,
-                None,
+                self.conversation,
                 cfg,
                 reply=reply,
                 planner=self.planner,
@@ -382,7 +402,18 @@ class TurnRunner:
              for ev in monitor.trace],
             gate_checks, inputs,
         )  # fmt: skip
-        return out
+        return self._remember(out)
+
+    def _remember(self, result: TurnResult) -> TurnResult:
+        """Add the exchange to the conversation: the reply as far as it was actually spoken."""
+        if result.user_turn is not None:
+            if result.status == "completed":
+                said = str(result.reply.text)
+            else:
+                said = " ".join(w["text"] for w in result.words_spoken)
+                said = f"{said} … (interrupted)" if said else "(interrupted before speaking)"
+            self.conversation.add(result.user_turn.transcript, said)
+        return result
 
     def _run_overlapped(
         self,
@@ -415,7 +446,7 @@ class TurnRunner:
                 pose = dict(start_pose)
                 t0 = time.perf_counter()
                 async for ps in plan_turn(
-                    user_turn, None, cfg, reply=reply, planner=self.planner,
+                    user_turn, self.conversation, cfg, reply=reply, planner=self.planner,
                     durations=lambda s: float(self.durations.predict(s.text, s.voice)),
                     previous_pose=start_pose, cancel=self.cancel,
                 ):  # fmt: skip

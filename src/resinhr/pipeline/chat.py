@@ -1,0 +1,208 @@
+"""A live conversation: listen → hear one utterance → respond on the robot → listen again.
+
+The audio source is any iterator of sample buffers (a microphone, NAO's front microphone, a
+recording paced like one, or a test's generator). The stream is read the whole time: while the
+robot performs, what comes in is either dropped (the default — a laptop's speakers and microphone
+hear the robot's own voice, and so would the robot's microphones) or, with ``barge_in``, watched
+for the person speaking again, which stops the robot smoothly (``TurnRunner.stop``) and becomes the
+next utterance. Every turn is one conversation (``TurnRunner.conversation``): the reply channel
+sees what was said before, and an interrupted reply is remembered as far as it was spoken.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from resinhr.core.errors import NoSpeechError, ResinError
+from resinhr.core.turn import UserTurn
+from resinhr.perception.audio import audio_from_array
+from resinhr.perception.live import UtteranceDetector, _to_mono_float
+from resinhr.perception.vad import RATE
+
+
+@dataclass
+class ChatTurn:
+    """One exchange of a chat: what was heard and what the robot did (or why it did nothing)."""
+
+    index: int
+    heard: UserTurn | None
+    result: Any = None  # TurnResult, when the robot answered
+    barged_in: bool = False  # the person spoke again and stopped the robot
+    error: str = ""  # the ResinError message, when the turn failed (the chat goes on)
+    ended_by: str = ""  # how the utterance was cut: silence | max_length | end_of_stream
+    out_dir: Path | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "index": self.index,
+            "heard": self.heard.transcript if self.heard is not None else None,
+            "turn_id": self.result.id if self.result is not None else None,
+            "status": self.result.status if self.result is not None else "failed",
+            "barged_in": self.barged_in,
+            "error": self.error,
+            "ended_by": self.ended_by,
+            "out_dir": str(self.out_dir) if self.out_dir else None,
+        }
+
+
+class _Stream:
+    """The source as 16 kHz mono float32 buffers, resampled on the fly; shared by every phase."""
+
+    def __init__(self, source: Iterable[Any], rate: int) -> None:
+        self._it: Iterator[Any] = iter(source)
+        self._resampler = None
+        if rate != RATE:
+            import soxr
+
+            self._resampler = soxr.ResampleStream(rate, RATE, 1, dtype="float32", quality="HQ")
+        self.ended = False
+
+    def next(self) -> np.ndarray | None:
+        if self.ended:
+            return None
+        try:
+            buf = next(self._it)
+        except StopIteration:
+            self.ended = True
+            return None
+        x = _to_mono_float(buf)
+        return self._resampler.resample_chunk(x) if self._resampler is not None else x
+
+
+@dataclass
+class ChatSession:
+    """Runs turns on ``runner`` for each utterance heard in a stream."""
+
+    runner: Any  # TurnRunner
+    perceiver: Any  # perception Perceiver (models loaded once)
+    barge_in: bool = False
+    live: bool = True  # the source delivers audio in real time (read it while the robot performs)
+    on_turn: Callable[[ChatTurn], None] | None = None
+    on_status: Callable[[str], None] | None = None
+    turns: list[ChatTurn] = field(default_factory=list)
+    _stop: threading.Event = field(default_factory=threading.Event)
+
+    def stop(self) -> None:
+        """End the chat: the turn in progress stops smoothly, and no new one starts."""
+        self._stop.set()
+        self.runner.stop()
+
+    def _status(self, msg: str) -> None:
+        if self.on_status is not None:
+            self.on_status(msg)
+
+    def run(self, source: Iterable[Any], rate: int = RATE, max_turns: int | None = None) -> list[ChatTurn]:
+        """Converse until the source ends, ``stop()`` is called or ``max_turns`` turns were taken."""
+        cfg = self.runner.config.perception
+        stream = _Stream(source, rate)
+        detector = UtteranceDetector(cfg)
+        while not self._stop.is_set() and (max_turns is None or len(self.turns) < max_turns):
+            self._status("listening")
+            if not self._listen(stream, detector):
+                break  # the source ended before anyone spoke again
+            samples, _start, _onset, _offset = detector.utterance()
+            ended_by = detector.ended_by or "end_of_stream"
+            heard_at = time.perf_counter()
+            turn = ChatTurn(len(self.turns), None, ended_by=ended_by)
+            detector = UtteranceDetector(cfg)
+            try:
+                turn.heard = self.perceiver.perceive(audio_from_array(samples, RATE, cfg, source="live"))
+                perception_ms = (time.perf_counter() - heard_at) * 1000
+            except NoSpeechError as e:
+                turn.error = e.message  # a cough or a door: nothing to answer, keep listening
+                self._finish(turn)
+                continue
+            self._status(f"heard “{turn.heard.transcript}”")
+            detector = self._respond(turn, stream, detector, heard_at, perception_ms)
+            self._finish(turn)
+            if stream.ended and not detector.in_speech:
+                break
+        return self.turns
+
+    def _listen(self, stream: _Stream, detector: UtteranceDetector) -> bool:
+        """Feed ``detector`` until it holds a whole utterance; False when the stream ended silent."""
+        while not self._stop.is_set():
+            x = stream.next()
+            if x is None:
+                if detector.onset is None:
+                    return False
+                detector.finish()
+                return True
+            if detector.push(x):
+                return True
+        return False
+
+    def _respond(
+        self, turn: ChatTurn, stream: _Stream, detector: UtteranceDetector, heard_at: float, perception_ms: float
+    ) -> Any:
+        """Perform the answer; meanwhile read the stream (barge-in). Returns the next turn's detector."""
+        assert turn.heard is not None
+        box: dict[str, Any] = {}
+
+        def work() -> None:
+            try:
+                box["result"] = self.runner.respond_turn(
+                    turn.heard, kind="chat", t_start=heard_at, latencies={"perception_ms": perception_ms}
+                )
+            except ResinError as e:
+                box["error"] = e
+            except Exception as e:  # reported on the turn, never lost in a thread
+                box["error"] = ResinError(f"the turn failed: {type(e).__name__}: {e}", "see the turn trace")
+
+        worker = threading.Thread(target=work, name="resinhr-chat-turn", daemon=True)
+        worker.start()
+        while worker.is_alive():
+            if not self.live or stream.ended:
+                worker.join(0.05)
+                continue
+            x = stream.next()
+            if x is None or not self.barge_in:
+                continue  # the robot's own voice, heard by the microphone: dropped
+            detector.push(x)
+            if detector.onset is not None and not turn.barged_in:
+                turn.barged_in = True
+                self._status("the person spoke: stopping the robot")
+                self.runner.stop()
+        worker.join()
+        if "error" in box:
+            turn.error = box["error"].message
+        turn.result = box.get("result")
+        return detector if turn.barged_in else UtteranceDetector(self.runner.config.perception)
+
+    def _finish(self, turn: ChatTurn) -> None:
+        self.turns.append(turn)
+        if self.on_turn is not None:
+            self.on_turn(turn)
+
+
+def paced(samples: np.ndarray, rate: int, block_s: float = 0.1, clock: Any = None) -> Iterator[np.ndarray]:
+    """A recording delivered like a microphone: one block every ``block_s`` of the clock.
+
+    Blocks are due at fixed instants from the first one, so a slow consumer catches up instead of
+    stretching the recording.
+    """
+    from resinhr.core.clock import RealClock
+
+    clk = clock or RealClock()
+    n = max(1, round(rate * block_s))
+    t0 = clk.now()
+    for i, start in enumerate(range(0, len(samples), n)):
+        due = t0 + i * block_s
+        wait = due - clk.now()
+        if wait > 0:
+            clk.sleep(wait)
+        yield samples[start : start + n]
+
+
+def blocks(samples: np.ndarray, rate: int, block_s: float = 0.1) -> Iterator[np.ndarray]:
+    """A recording as blocks, as fast as they are read (for a chat that need not be real time)."""
+    n = max(1, round(rate * block_s))
+    for start in range(0, len(samples), n):
+        yield samples[start : start + n]

@@ -1,0 +1,125 @@
+"""`resinhr chat`: a conversation heard from a stream, answered turn by turn, with barge-in."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dialogue_server import ScriptedLLMServer
+from resinhr.cli.main import main
+from resinhr.cli.speech import write_wav
+from resinhr.speech import make_tts, prosody_for
+
+RATE = 16000
+
+
+def speech(text: str, emotion: str = "HAPPY") -> np.ndarray:
+    clip = make_tts().synthesize(text, prosody_for(emotion))
+    pcm = clip.pcm.astype(np.float32) / 32768.0 if clip.pcm.dtype == np.int16 else clip.pcm.astype(np.float32)
+    if clip.sample_rate != RATE:
+        import soxr
+
+        pcm = soxr.resample(pcm, clip.sample_rate, RATE)
+    return pcm
+
+
+def silence(seconds: float) -> np.ndarray:
+    return np.zeros(int(seconds * RATE), dtype=np.float32)
+
+
+def reply(text: str, emotion: str = "HAPPY", valence: int = 6, arousal: int = 4) -> dict:
+    return {"content": json.dumps({"segments": [
+        {"text": text, "emotion": emotion, "emotion_words": [], "valence": valence, "arousal": arousal}]})}  # fmt: skip
+
+
+MOTION = {"content": json.dumps({"names": ["HeadPitch", "HeadYaw"], "times": [[0.5, 1.0, 1.5], [0.7, 1.5]],
+                                 "keys": [[-0.15, 0.05, -0.05], [0.3, 0.0]]})}  # fmt: skip
+
+
+@pytest.fixture()
+def server(monkeypatch, tmp_path):  # type: ignore[no-untyped-def]
+    s = ScriptedLLMServer()
+    monkeypatch.setenv("RESINHR_LLM__BASE_URL", s.base_url)
+    monkeypatch.setenv("RESINHR_LLM__DEADLINE_S", "5")
+    monkeypatch.setenv("RESINHR_DIALOGUE__RETRIEVER", "lexical")
+    monkeypatch.setenv("DASHSCOPE_API_KEY", "sk-test")
+    monkeypatch.setenv("RESINHR_DIALOGUE__DURATION_TOLERANCE", "1.5")
+    monkeypatch.setenv("RESINHR_PIPELINE__TRACE_PATH", str(tmp_path / "trace.sqlite"))
+    yield s
+    s.close()
+
+
+def test_a_recorded_conversation_is_answered_turn_by_turn_with_memory(server, tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    conv = np.concatenate([
+        silence(0.5), speech("I got the job, I start on Monday!"), silence(1.5),
+        speech("Thank you. How should I celebrate tonight?", "NEUTRAL"), silence(1.2),
+    ])  # fmt: skip
+    wav = tmp_path / "conversation.wav"
+    write_wav(wav, (conv * 32767).astype(np.int16), RATE)
+    server.reply_script.extend([reply("Congratulations, that is wonderful!"),
+                                reply("Maybe a nice dinner with your friends.", "NEUTRAL", 3, 1)])  # fmt: skip
+    server.gesture_script.extend([MOTION, MOTION])
+    out = tmp_path / "chat"
+    code = main(["chat", "--audio", str(wav), "--fast", "--clock", "virtual", "--llm", "openai", "--out", str(out),
+                 "--json"])  # fmt: skip
+    assert code == 0
+    lines = [json.loads(x) for x in capsys.readouterr().out.splitlines() if x.startswith("{")]
+    assert [t["status"] for t in lines] == ["completed", "completed"]
+    assert "job" in lines[0]["heard"].lower() and "celebrate" in lines[1]["heard"].lower()
+    assert all(t["ended_by"] == "silence" for t in lines)
+    # the second reply prompt carries the first exchange: one conversation, not two first meetings
+    second = json.dumps(server.reply_requests()[1]["messages"])
+    assert "Congratulations, that is wonderful!" in second and "Monday" in second
+    first = json.dumps(server.reply_requests()[0]["messages"])
+    assert "Congratulations" not in first
+    for t in lines:
+        doc = json.loads((Path(t["out_dir"]) / "turn.json").read_text())
+        assert doc["kind"] == "chat" and doc["id"] == t["turn_id"]
+        assert doc["latency_ms"]["perception_ms"] > 0
+        assert doc["latency_ms"]["response_ms"] > doc["latency_ms"]["perception_ms"]
+
+
+def test_chat_without_an_llm_is_refused_clearly(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    wav = tmp_path / "u.wav"
+    write_wav(wav, (speech("hello") * 32767).astype(np.int16), RATE)
+    assert main(["chat", "--audio", str(wav), "--llm", "none"]) == 2
+    assert "needs an LLM" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_speaking_again_stops_the_robot_and_is_the_next_turn(server, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    from resinhr.core.clock import RealClock
+    from resinhr.core.config import load_config
+    from resinhr.perception import get_perceiver
+    from resinhr.pipeline import TurnRunner
+    from resinhr.pipeline.chat import ChatSession, paced
+
+    long_line = ("Oh, that reminds me of a long story about a robot who learned to dance, "
+                 "and it took many weeks of patient practice in the lab every single evening.")  # fmt: skip
+    server.reply_script.extend([reply(long_line, "NEUTRAL", 2, 1), reply("Of course, go ahead.", "NEUTRAL", 2, 0)])
+    server.gesture_script.extend([MOTION, MOTION])
+    cfg = load_config(overrides={"llm": {"backend": "openai"}, "pipeline": {"trace": False}})
+    # the second utterance starts 2.5 s after the first ends: the robot is mid-story by then
+    conv = np.concatenate([speech("Tell me something about yourself.", "NEUTRAL"), silence(2.5),
+                           speech("Wait, can I ask you something?", "NEUTRAL"), silence(1.5)])  # fmt: skip
+    runner = TurnRunner(cfg, clock=RealClock())
+    perceiver = get_perceiver(cfg.perception)
+    perceiver.warm_up()
+    session = ChatSession(runner, perceiver, barge_in=True, live=True)
+    t0 = time.perf_counter()
+    turns = session.run(paced(conv, RATE), RATE)
+    assert [t.barged_in for t in turns] == [True, False]
+    first, second = turns
+    assert first.result.status == "interrupted"
+    spoken = [w["text"] for w in first.result.words_spoken]
+    assert 0 < len(spoken) < len(long_line.split()) // 2  # stopped early in the story
+    assert "ask you something" in second.heard.transcript.lower()
+    assert second.result.status == "completed"
+    # the conversation remembers the story as far as it was told
+    remembered = runner.conversation.messages[1]["content"]
+    assert remembered.endswith("(interrupted)") and long_line not in remembered
+    assert time.perf_counter() - t0 < 30
