@@ -91,6 +91,9 @@ def test_demo_writes_its_files(tmp_path):
     assert reply["duration"] > 2 and len(reply["words"]) == 11
     assert (out / "speech.wav").stat().st_size > 50_000 and (out / "user.wav").exists()
     turn = summary["turn"]  # the whole turn at the end of the demo
-    assert turn["status"] == "completed" and turn["reply_source"] == "given" and turn["metrics"]["tsa_ms"] < 20
+    # the embedded model writes the reply and picks library gestures (or leaves a phrase to the composer)
+    assert turn["status"] == "completed" and turn["reply_source"] == "llm" and turn["llm"] == "llamacpp"
+    assert set(turn["gesture_sources"]) <= {"llm+select", "composer", "composer+repair"}
+    assert "llm+select" in turn["gesture_sources"]
     assert json.loads((out / "turn" / "turn.json").read_text())["id"] == turn["id"]
     assert (tmp_path / "data" / "resinhr" / "trace.sqlite").is_file()

@@ -87,7 +87,7 @@ def test_config_masks_nothing_secret_and_shows_llm(capsys):
     assert code == 0 and "llm" in out and "api_key_env" in out
 
 
-@pytest.mark.parametrize("name", ["reply", "gesture", "backtrack", "scratch"])
+@pytest.mark.parametrize("name", ["reply", "gesture", "backtrack", "scratch", "reply_small", "select"])
 def test_prompt_show(name, capsys):
     code, out, _ = run(["prompt", "show", name], capsys)
     assert code == 0 and f"resinhr prompt: {name}, version " in out

@@ -118,7 +118,10 @@ def test_every_prompt_is_versioned_and_renders(cfg, retriever):
     for name in PROMPTS:
         assert info(name).version >= 1
         msgs = sample_messages(name, cfg)
-        assert [m["role"] for m in msgs] == ["system", "user"] and all(m["content"] for m in msgs)
+        roles = [m["role"] for m in msgs]
+        # reply_small carries two worked exchanges before the person's words
+        want = ["system", *["user", "assistant"] * 2, "user"] if name == "reply_small" else ["system", "user"]
+        assert roles == want and all(m["content"] for m in msgs)
     with pytest.raises(ResinError, match="no prompt named"):
         render("nope")
 

@@ -6,7 +6,9 @@ word times; reads the bundled motions (real Choregraphe export layouts and motio
 them against NAO V6's body, repairs a deliberately infeasible one into a feasible motion; and
 renders the standard postures and the wave's key poses from the body model; and finally runs one
 whole turn (``resinhr.pipeline``): the synthesized user utterance is heard, the reply is written
-(``--llm``; by default the robot's line is given and the offline composer plans the gestures),
+(``--llm``; by default the embedded llama.cpp model writes the reply and picks library gestures
+that resinhr times and verifies; with ``--llm none`` the robot's line is given and the offline
+composer plans the gestures),
 aligned to the synthesized speech and performed on the simulated NAO, with the turn folder written
 to ``OUT/turn`` and the turn recorded in the trace database.
 """
@@ -98,7 +100,8 @@ def _whole_turn(cfg: ResinConfig, out: Path, llm: str, console: Console) -> dict
     console.print("latencies (ms): " + ", ".join(f"{k.removesuffix('_ms')} {v:.0f}" for k, v in lat.items()))
     console.print(f"turn files in {out / 'turn'} (turn.json, motion.json, motion.py, speech.wav, executed.json)")
     return {"id": result.id, "status": result.status, "metrics": {k: m[k] for k in ("tsa_ms", "jerk", "e_sync")},
-            "latency_ms": lat, "reply_source": result.reply.source, "llm": llm}  # fmt: skip
+            "latency_ms": lat, "reply_source": result.reply.source, "llm": llm,
+            "gesture_sources": [s.gesture.source for s in result.segments]}  # fmt: skip
 
 
 def register(app: typer.Typer) -> None:
@@ -106,11 +109,11 @@ def register(app: typer.Typer) -> None:
     def demo(
         out: Path = typer.Option(Path("out/demo"), "--out", help="folder for the demo's files"),
         config: Path | None = typer.Option(None, "--config", help="TOML config file"),
-        llm: str = typer.Option(
-            "none",
+        llm: str | None = typer.Option(
+            None,
             "--llm",
-            help="who writes the turn's reply: none (the given line; the default, since the embedded model "
-            "takes minutes per reply on a 2-core CPU), llamacpp or openai",
+            help="who writes the turn's reply and picks its gestures: llamacpp (the embedded SmolLM2, the "
+            "default from config), openai, or none (a given line, the offline composer's gestures)",
         ),
     ) -> None:
         """Run the offline demo: verify, repair and render NAO V6 motions."""
@@ -159,6 +162,6 @@ def register(app: typer.Typer) -> None:
         poses += [(f"wave t={t:.1f}s", traj.pose_at(i)) for i, t in enumerate(traj.times)]
         png = render_poses(poses, out / "poses.png")
         console.print(f"poses rendered to {png}")
-        summary["turn"] = _whole_turn(cfg, out, llm, console)
+        summary["turn"] = _whole_turn(cfg, out, llm or cfg.llm.backend, console)
         (out / "summary.json").write_text(json.dumps(summary, indent=1), encoding="utf-8")
         console.print(f"summary in {out / 'summary.json'}")

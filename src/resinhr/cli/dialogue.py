@@ -180,7 +180,7 @@ def register(app: typer.Typer) -> None:
 
     @prompt_app.command("show")
     def prompt_show(
-        name: Annotated[str, typer.Argument(help="reply | gesture | backtrack | scratch")],
+        name: Annotated[str, typer.Argument(help="reply | gesture | backtrack | scratch | reply_small | select")],
         rendered: Annotated[
             bool, typer.Option("--rendered", help="render it for the paper's worked example instead")
         ] = False,
@@ -203,7 +203,7 @@ def sample_messages(name: str, config: ResinConfig) -> list[dict[str, str]]:
     """A prompt rendered for the paper's worked example ("Kids are talking by the door.")."""
     from resinhr.core.speech import Emotion
     from resinhr.core.violations import Violation, ViolationKind
-    from resinhr.dialogue.gestures import make_planner
+    from resinhr.dialogue.gestures import example_view, make_planner
     from resinhr.dialogue.llm import NoLLM
     from resinhr.dialogue.prompts import render
     from resinhr.dialogue.reply import reply_messages
@@ -215,14 +215,19 @@ def sample_messages(name: str, config: ResinConfig) -> list[dict[str, str]]:
         "Kids are talking by the door.", (), "en", TurnEmotion.NEUTRAL, 0.6, 0.5, -1.0, 1.6, 0.2, 1.8, 2.0, None,
         "example",
     )  # fmt: skip
-    if name == "reply":
-        return reply_messages(turn, None, config)
+    if name in ("reply", "reply_small"):
+        profile = "small" if name == "reply_small" else "full"
+        cfg = config.model_copy(update={"dialogue": config.dialogue.model_copy(update={"prompt_profile": profile})})
+        return reply_messages(turn, None, cfg)
     seg = ReplySegment(0, "That sounds like a nice scene.", Emotion.HAPPY, 7.0, 5.0, prosody_for("HAPPY", 7, 5))
     planner = make_planner(config, NoLLM(), make_retriever("lexical"))
     hits = planner.retrieve(seg, ())
     ctx = planner.prompt_context(seg, hits, planner.vctx.body.posture("StandInit"), 1.51)
     if name == "gesture":
         return render("gesture", **ctx)
+    if name == "select":
+        views = [example_view(h) for h in planner.retriever.retrieve(seg.text, "HAPPY", 7.0, 5.0, 4, ())]
+        return render("select", segment=ctx["segment"], examples=views, target_duration=1.51, problems=[])
     v = Violation(ViolationKind.SPEED, "RShoulderPitch moves at 9.1 rad/s at t=0.42 s, over its 5.9 rad/s limit")
     if name == "backtrack":
         return render(

@@ -272,12 +272,28 @@ class LLMConfig(_Section):
     backoff_s: float = Field(0.5, ge=0.0, description="first retry delay; doubles each retry")
     backoff_max_s: float = Field(8.0, ge=0.0, description="longest retry delay (a Retry-After is capped to it)")
     seed: int | None = Field(0, description="sampling seed where the backend takes one")
+    repeat_penalty: float = Field(
+        1.15, ge=1.0, le=2.0, description="llamacpp: penalty on repeated tokens (small models loop without it)"
+    )
 
 
 class DialogueConfig(_Section):
     """Channel 1 (reply) and channel 2 (Algorithm 1 gesture planning)."""
 
+    def small_prompts(self, backend: str) -> bool:
+        """Whether the small-model prompts are used with this LLM backend."""
+        return self.prompt_profile == "small" or (self.prompt_profile == "auto" and backend == "llamacpp")
+
     top_k: int = Field(3, ge=0, le=10, description="library examples retrieved per segment")
+    prompt_profile: Literal["auto", "full", "small"] = Field(
+        "auto",
+        description="full: the reply prompt and Algorithm 1's keyframe prompts; small (for models of a few "
+        "hundred million parameters, which cannot write keyframes): a worked-example reply prompt, and the "
+        "model picks library gestures that resinhr builds, times and verifies; auto: small for llamacpp",
+    )
+    select_candidates: int = Field(
+        4, ge=2, le=10, description="library gestures offered to choose from with prompt_profile small"
+    )
     retriever: Literal["auto", "embedding", "lexical"] = Field(
         "auto", description="gesture retrieval: sentence embeddings when installed, else lexical"
     )

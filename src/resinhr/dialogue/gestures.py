@@ -28,7 +28,7 @@ from __future__ import annotations
 import re
 import time
 from collections.abc import Collection, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -68,6 +68,7 @@ class Composed:
     timeline: Timeline
     notes: list[str] = field(default_factory=list)
     repairs: list[Repair] = field(default_factory=list)
+    gesture_ids: list[str] = field(default_factory=list)  # the library gestures placed, in order
 
 
 @runtime_checkable
@@ -98,6 +99,24 @@ class OfflineComposer:
         c = self.composer.compose(seg)
         notes = [f"gestures {', '.join(c.gesture_ids) or '(none)'}", *c.attempts]
         return Composed(c.timeline, notes, list(c.repairs))
+
+    def plan_chosen(
+        self,
+        segment: ReplySegment,
+        previous_pose: Mapping[str, float],
+        duration: float,
+        gesture_ids: list[str],
+        strength: float,
+    ) -> Composed:
+        """Exactly ``gesture_ids``, in order, timed to ``duration`` and modulated at ``strength``."""
+        seg = ComposerSegment(
+            segment.text, duration, segment.emotion.value, segment.valence, segment.arousal,
+            previous_pose=dict(previous_pose),
+        )  # fmt: skip
+        opts = replace(self.composer.options, strength=strength)
+        c = self.composer.compose(seg, gesture_ids=gesture_ids, options=opts)
+        notes = [f"placed {', '.join(c.gesture_ids) or 'none of them'}", *c.attempts]
+        return Composed(c.timeline, notes, list(c.repairs), list(c.gesture_ids))
 
 
 def fit_gesture(gesture: Gesture, duration: float, body: NaoBody | None = None) -> Timeline:
@@ -407,6 +426,12 @@ class GesturePlanner:
         if previous_pose:
             start.update({k: float(v) for k, v in previous_pose.items()})
         ctx = self.vctx.with_previous(start)
+        if (
+            not isinstance(self.llm, NoLLM)
+            and self.config.dialogue.small_prompts(self.llm.name)
+            and hasattr(self.composer, "plan_chosen")
+        ):
+            return self._plan_select(segment, start, ctx, target_duration, t_start)
         window = self.window(target_duration)
         attempts: list[GestureAttempt] = []
         shown: set[str] = set()
@@ -510,6 +535,75 @@ class GesturePlanner:
                 source = {"initial": "llm", "backtrack": "llm+backtrack", "from_scratch": "llm+from_scratch"}[mode]
                 return self._done(segment, base, target_duration, source, attempts, start, t_start)
         return self._fallback(segment, start, ctx, target_duration, attempts, t_start, stop)
+
+    def _plan_select(
+        self, segment: ReplySegment, start: dict[str, float], ctx: VerifyContext, target: float, t_start: float
+    ) -> GesturePlan:
+        """The small-model profile: the LLM picks among retrieved gestures (re-asked once), the
+        composer builds them; the composer alone plans it when the LLM fails."""
+        from resinhr.dialogue.select import parse_selection, select_schema
+
+        n = self.config.dialogue.select_candidates
+        hits = self.retriever.retrieve(segment.text, segment.emotion.value, segment.valence, segment.arousal, n, ())
+        attempts: list[GestureAttempt] = []
+        if not hits:
+            return self._fallback(segment, start, ctx, target, attempts, t_start, "no library gesture was retrieved")
+        views = [example_view(h) for h in hits]
+        problems: list[str] = []
+        budget = self.config.dialogue.segment_budget_s
+        stop: str | None = None
+        for number in (1, 2):
+            t0 = time.perf_counter()
+            remaining = budget - (t0 - t_start)
+            if remaining < 0.5:
+                stop = f"the segment's {budget:g} s planning budget ran out"
+                break
+            attempt = GestureAttempt(number, "select", reason="first attempt" if number == 1 else problems[-1])
+            attempt.examples = [ExampleRef(h.gesture.id, h.score, h.reason) for h in hits]
+            messages = render(
+                "select", segment=self.prompt_context(segment, [], start, target)["segment"], examples=views,
+                target_duration=round(target, 2), problems=problems,
+            )  # fmt: skip
+            overhead = time.perf_counter() - t0
+            try:
+                result = self.llm.chat(
+                    messages, schema=select_schema(len(hits)), max_tokens=48,
+                    deadline_s=min(self.config.llm.deadline_s, remaining), cancel=self.cancel,
+                )  # fmt: skip
+            except LLMCancelledError:
+                raise
+            except LLMError as e:
+                attempt.call = _call_record(self.llm, messages, None, str(e))
+                attempt.overhead_ms = overhead * 1000
+                attempts.append(attempt)
+                stop = "the LLM failed"
+                break
+            attempt.call = _call_record(self.llm, messages, result, None)
+            t1 = time.perf_counter()
+            attempt.parse_format = "selection"
+            try:
+                choice = parse_selection(result.text, len(hits))
+            except ValueError as e:
+                attempt.parse, attempt.parse_error = "failed", str(e)
+                problems.append(str(e))
+                attempt.overhead_ms = (overhead + time.perf_counter() - t1) * 1000
+                attempts.append(attempt)
+                continue
+            ids = [hits[i].gesture.id for i in choice.indices]
+            composed = self.composer.plan_chosen(segment, start, target, ids, choice.strength)  # type: ignore[attr-defined]
+            attempt.parse = "ok"
+            attempt.notes = [f"chose {', '.join(ids)}, size {choice.size}", *composed.notes]
+            attempt.violations = verify(composed.timeline, ctx)
+            attempt.overhead_ms = (overhead + time.perf_counter() - t1) * 1000
+            attempts.append(attempt)
+            if attempt.feasible:
+                # the LLM's choice only counts where the composer could place it in the segment's time
+                source = "llm+select" if set(composed.gesture_ids) & set(ids) else "composer"
+                plan = self._done(segment, composed.timeline, target, source, attempts, start, t_start)
+                plan.repairs = list(composed.repairs)
+                return plan
+            problems.append(f"those gestures could not be made feasible ({attempt.violations[0].message})")
+        return self._fallback(segment, start, ctx, target, attempts, t_start, stop)
 
     def _fallback(
         self,

@@ -120,6 +120,7 @@ class LlamaCppLLM(BaseLLM):
             kwargs["response_format"] = {"type": "json_object", "schema": schema}
         if self.config.seed is not None:
             kwargs["seed"] = self.config.seed
+        kwargs["repeat_penalty"] = self.config.repeat_penalty
         usage = Usage(completion_tokens=0)
 
         def stop() -> bool:

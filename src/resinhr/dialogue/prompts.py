@@ -1,6 +1,7 @@
 """Prompt templates: Jinja2 files in ``prompts/``, versioned in their first line, printable.
 
-A template renders a system part and a user part, split at the ``--- user ---`` line. Whatever a
+A template renders a system part, then user (and, for worked examples, assistant) messages, each
+opened by a ``--- user ---`` or ``--- assistant ---`` line. Whatever a
 person said reaches a template only through ``tojson`` inside a tagged data block, so it can never
 close the block or pose as an instruction; the constraints come from the configuration alone.
 """
@@ -17,8 +18,9 @@ from typing import Any
 
 from resinhr.core.errors import ResinError
 
-PROMPTS = ("reply", "gesture", "backtrack", "scratch")
+PROMPTS = ("reply", "gesture", "backtrack", "scratch", "reply_small", "select")
 _SPLIT = "--- user ---"
+_TURN = re.compile(r"^--- (user|assistant) ---$", re.M)
 _VERSION = re.compile(r"resinhr prompt: (\w+), version (\d+)")
 
 
@@ -80,10 +82,10 @@ def render(name: str, **context: Any) -> list[dict[str, str]]:
     if name not in PROMPTS:
         raise ResinError(f"no prompt named {name!r}", f"use one of {', '.join(PROMPTS)}")
     text = _template(name).render(**context)
-    system, sep, user = text.partition(_SPLIT)
-    if not sep:
+    if _SPLIT not in text:
         raise ResinError(f"prompt template {name} has no '{_SPLIT}' line", "fix the template file")
-    return [
-        {"role": "system", "content": system.strip()},
-        {"role": "user", "content": user.strip()},
-    ]
+    parts = _TURN.split(text)  # system, role, content, role, content, …
+    messages = [{"role": "system", "content": parts[0].strip()}]
+    for role, content in zip(parts[1::2], parts[2::2], strict=True):
+        messages.append({"role": role, "content": content.strip()})
+    return messages

@@ -118,7 +118,7 @@ def _call_record(llm: Any, messages: list[dict[str, str]], result: ChatResult | 
 def reply_messages(turn: UserTurn, history: Conversation | None, config: ResinConfig) -> list[dict[str, str]]:
     d = config.dialogue
     return render(
-        "reply",
+        "reply_small" if d.small_prompts(config.llm.backend) else "reply",
         persona=d.persona,
         max_segments=d.max_segments,
         emotions=EMOTION_NAMES,

@@ -7,6 +7,7 @@ object and is written as motion JSON.
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -16,9 +17,15 @@ from resinhr.core.speech import Emotion, VoiceSettings
 from resinhr.core.violations import Repair, Violation
 from resinhr.motion.timeline import Timeline
 
-Mode = Literal["initial", "backtrack", "from_scratch", "composer", "repair"]
-Source = Literal["llm", "llm+backtrack", "llm+from_scratch", "composer", "composer+repair", "given"]
+Mode = Literal["initial", "backtrack", "from_scratch", "select", "composer", "repair"]
+Source = Literal[
+    "llm", "llm+backtrack", "llm+from_scratch", "llm+select", "composer", "composer+repair", "given"
+]
 EMOTION_NAMES = tuple(e.value for e in Emotion if e is not Emotion.UNKNOWN)
+
+
+_LOOSE_PUNCT = re.compile(r"\s+([,.!?;:…])")
+_MARKUP = re.compile(r"</?[A-Za-z][^<>]{0,40}>|[*_#`~|\\]+")
 
 
 class SegmentModel(BaseModel):
@@ -35,9 +42,13 @@ class SegmentModel(BaseModel):
     @field_validator("text")
     @classmethod
     def _text(cls, v: str) -> str:
-        v = " ".join(v.split())
+        # the text is spoken: markup (HTML tags, Markdown emphasis) would be read out or skew the
+        # word times; the raw answer stays in the LLM call record
+        v = _LOOSE_PUNCT.sub(r"\1", " ".join(_MARKUP.sub(" ", v).split()))
         if not v:
             raise ValueError("the text is empty")
+        if not any(c.isalnum() for c in v):
+            raise ValueError(f"the text {v!r} has no words to speak")
         return v
 
     @field_validator("emotion")
@@ -55,6 +66,9 @@ class ReplyModel(BaseModel):
     segments: list[SegmentModel] = Field(min_length=1, max_length=20)
 
 
+_SCALE = list(range(-10, 11))
+
+
 def reply_schema(max_segments: int = 6) -> dict[str, Any]:
     """The JSON schema the reply channel's answer must satisfy (sent to servers that enforce it)."""
     return {
@@ -67,11 +81,13 @@ def reply_schema(max_segments: int = 6) -> dict[str, Any]:
                 "items": {
                     "type": "object",
                     "properties": {
-                        "text": {"type": "string"},
+                        # bounded: a grammar-constrained small model can otherwise repeat itself to max_tokens
+                        "text": {"type": "string", "minLength": 2, "maxLength": 160},
                         "emotion": {"type": "string", "enum": list(EMOTION_NAMES)},
                         "emotion_words": {"type": "array", "items": {"type": "string"}, "maxItems": 4},
-                        "valence": {"type": "integer", "minimum": -10, "maximum": 10},
-                        "arousal": {"type": "integer", "minimum": -10, "maximum": 10},
+                        # the enum too: llama.cpp's grammar ignores minimum/maximum on integers
+                        "valence": {"type": "integer", "minimum": -10, "maximum": 10, "enum": _SCALE},
+                        "arousal": {"type": "integer", "minimum": -10, "maximum": 10, "enum": _SCALE},
                     },
                     "required": ["text", "emotion", "emotion_words", "valence", "arousal"],
                 },
