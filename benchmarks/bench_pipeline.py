@@ -5,8 +5,8 @@
    own compute for the 20 ms motion cycles, not the seconds of speech.
 2. ``respond`` from a synthesized recording: end of user speech (the file is handed over) → the
    robot starts speaking and moving (the first motion cycle of the performance), p50. The reply is
-   the given line unless ``--llm`` names a model (the embedded llama.cpp takes minutes per reply on
-   a 2-core CPU, so it is not the default here).
+   the given line unless ``--llm`` names a model (``--llm llamacpp``: the embedded SmolLM2 writes
+   the reply and picks the gestures, tens of seconds per turn on 2 cores).
 
 Run: .venv/bin/python benchmarks/bench_pipeline.py [--runs N] [--llm none|llamacpp|openai] [--plan-all]
 """

@@ -100,6 +100,13 @@ class OfflineComposer:
         notes = [f"gestures {', '.join(c.gesture_ids) or '(none)'}", *c.attempts]
         return Composed(c.timeline, notes, list(c.repairs))
 
+    def fits(self, segment: ReplySegment, previous_pose: Mapping[str, float], duration: float, gesture_id: str) -> bool:
+        seg = ComposerSegment(
+            segment.text, duration, segment.emotion.value, segment.valence, segment.arousal,
+            previous_pose=dict(previous_pose),
+        )  # fmt: skip
+        return self.composer.fits(gesture_id, seg)
+
     def plan_chosen(
         self,
         segment: ReplySegment,
@@ -544,10 +551,16 @@ class GesturePlanner:
         from resinhr.dialogue.select import parse_selection, select_schema
 
         n = self.config.dialogue.select_candidates
-        hits = self.retriever.retrieve(segment.text, segment.emotion.value, segment.valence, segment.arousal, n, ())
+        found = self.retriever.retrieve(
+            segment.text, segment.emotion.value, segment.valence, segment.arousal, 3 * n, ()
+        )
+        # offer only what can be made in the phrase's time: a choice the composer must drop is no choice
+        fits = getattr(self.composer, "fits", None)
+        hits = [h for h in found if fits is None or fits(segment, start, target, h.gesture.id)][:n]
         attempts: list[GestureAttempt] = []
         if not hits:
-            return self._fallback(segment, start, ctx, target, attempts, t_start, "no library gesture was retrieved")
+            why = "no retrieved library gesture fits the phrase's time" if found else "no library gesture was retrieved"
+            return self._fallback(segment, start, ctx, target, attempts, t_start, why)
         views = [example_view(h) for h in hits]
         problems: list[str] = []
         budget = self.config.dialogue.segment_budget_s

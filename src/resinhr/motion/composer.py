@@ -297,6 +297,14 @@ class Composer:
             (time.perf_counter() - t0) * 1000,
         )
 
+    def fits(self, gesture_id: str, segment: Segment, strength: float = 1.0) -> bool:
+        """Whether the gesture alone can be placed in the segment: after the transition from its
+        start pose, compressed no further than the joints' speed and acceleration limits allow."""
+        g = self.library.get(gesture_id)
+        m = Modulation.for_emotion(segment.valence, segment.arousal, strength)
+        room = segment.duration - self._transition(self._start_pose(segment), m)
+        return room > 0 and room / g.spec.duration >= 1.0 / max(self._max_speed(g, m), 1e-9)
+
     # -- choosing and placing gestures ------------------------------------------------------------
 
     def _start_pose(self, segment: Segment) -> dict[str, float]:
