@@ -273,7 +273,7 @@ class LLMConfig(_Section):
     backoff_max_s: float = Field(8.0, ge=0.0, description="longest retry delay (a Retry-After is capped to it)")
     seed: int | None = Field(0, description="sampling seed where the backend takes one")
     repeat_penalty: float = Field(
-        1.15, ge=1.0, le=2.0, description="llamacpp: penalty on repeated tokens (small models loop without it)"
+        1.1, ge=1.0, le=2.0, description="llamacpp: penalty on repeated tokens (small models loop without it)"
     )
 
 
