@@ -1,0 +1,1 @@
+"""Evaluation of resinhr: the six configurations, metrics, statistics, figures and the user-study kit."""
