@@ -251,3 +251,16 @@ def test_answers_survive_a_killed_server(study: StudyDir) -> None:
     finally:
         stop_server(proc)
     assert [(r[1], r[2], r[3]) for r in db_rows(study)] == [(i, c, i) for i, c in enumerate(study.orders[0], start=1)]
+
+
+def test_serve_refuses_a_port_in_use(study: StudyDir, capsys: pytest.CaptureFixture[str]) -> None:
+    import socket
+
+    from resinhr.cli.main import main
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        code = main(["study", "serve", str(study.root), "--port", str(s.getsockname()[1])])
+    err = capsys.readouterr().err
+    assert code == 2 and "cannot listen on 127.0.0.1:" in err and "choose another --port" in err

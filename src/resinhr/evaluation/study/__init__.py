@@ -10,11 +10,11 @@ from resinhr.evaluation.study.build import BuildResult, build_study
 from resinhr.evaluation.study.design import (
     CONFIGURATIONS,
     CRITERIA,
-    StudyError,
     parse_configurations,
     participant_order,
     williams_square,
 )
+from resinhr.evaluation.study.errors import StudyError
 from resinhr.evaluation.study.files import StudyDir
 from resinhr.evaluation.study.store import AnswerStore
 

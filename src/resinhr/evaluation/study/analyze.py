@@ -30,7 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from resinhr.evaluation.study.design import CONFIGURATIONS, CRITERIA, DISPLAY_NAMES, REFERENCE, StudyError
+from resinhr.evaluation.study.design import CONFIGURATIONS, CRITERIA, DISPLAY_NAMES, REFERENCE
+from resinhr.evaluation.study.errors import StudyError
 
 MIN_PARTICIPANTS = 2
 KEYS = tuple(c.key for c in CRITERIA)
@@ -327,6 +328,15 @@ def table2_markdown(analysis: StudyAnalysis) -> str:
 
 def write_analysis(analysis: StudyAnalysis, out: Path) -> dict[str, Path]:
     """table2.md, table2.csv, pairwise.csv, friedman.csv and results.json in ``out``."""
+    try:
+        return _write_analysis(analysis, out)
+    except OSError as e:
+        raise StudyError(
+            f"cannot write the analysis to {out}: {e.strerror or e}", "give a writable --out folder"
+        ) from None
+
+
+def _write_analysis(analysis: StudyAnalysis, out: Path) -> dict[str, Path]:
     out.mkdir(parents=True, exist_ok=True)
     paths = {
         "markdown": out / "table2.md",

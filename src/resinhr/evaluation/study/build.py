@@ -9,7 +9,6 @@ build.
 
 from __future__ import annotations
 
-import json
 import random
 import re
 import secrets
@@ -19,16 +18,16 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Protocol
 
 from resinhr.evaluation.study.design import (
     CONFIGURATIONS,
     CRITERIA,
-    StudyError,
     balance_period,
     default_participants,
     participant_order,
 )
+from resinhr.evaluation.study.errors import StudyError
 from resinhr.evaluation.study.files import ClipEntry, Manifest, StudyInfo, write_study_files
 
 TURN_FILES = ("turn.json", "motion.json", "executed.json", "speech.wav")
@@ -248,12 +247,3 @@ def build_study(
     manifest = Manifest(study_id, seed, str(eval_dir.resolve()), configs, utts, clips)
     write_study_files(out, info, manifest, orders)
     return BuildResult(out, study_id, configs, utts, total, n_part, info.balance_period)
-
-
-def turn_text(turn_dir: Path) -> str:
-    """The robot's line in a turn folder (for listings)."""
-    try:
-        doc: Any = json.loads((turn_dir / "turn.json").read_text(encoding="utf-8"))
-        return str(doc.get("reply", {}).get("text", ""))
-    except (OSError, json.JSONDecodeError):
-        return ""

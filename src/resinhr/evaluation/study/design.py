@@ -18,7 +18,7 @@ from __future__ import annotations
 import random
 from dataclasses import dataclass
 
-from resinhr.core.errors import ResinError
+from resinhr.evaluation.study.errors import StudyError
 
 # the paper's six models, in the order of its tables; "Full" is ReSIn-HR itself
 CONFIGURATIONS: tuple[str, ...] = ("PreDefined", "Speech-Only", "Text-Only", "NoSync", "NoEmotion", "Full")
@@ -33,12 +33,6 @@ DISPLAY_NAMES: dict[str, str] = {
 }
 REFERENCE = "Full"
 SCALE_MIN, SCALE_MAX = 1, 7
-
-
-class StudyError(ResinError):
-    """A user-study input (eval folder, study folder, answer, participant) is wrong or incomplete."""
-
-    status = 400  # the HTTP status the study server answers with
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from resinhr.evaluation.study.design import StudyError
+from resinhr.evaluation.study.errors import StudyError
 
 FORMAT = 1
 CLIP_ID = re.compile(r"^[0-9a-f]{16}$")

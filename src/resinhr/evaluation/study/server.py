@@ -20,7 +20,8 @@ from starlette.concurrency import run_in_threadpool
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from resinhr.evaluation.study import pages
-from resinhr.evaluation.study.design import CRITERIA, SCALE_MAX, SCALE_MIN, StudyError
+from resinhr.evaluation.study.design import CRITERIA, SCALE_MAX, SCALE_MIN
+from resinhr.evaluation.study.errors import StudyError
 from resinhr.evaluation.study.files import CLIP_ID, StudyDir
 from resinhr.evaluation.study.store import AnswerStore, Participant, SequenceError, StudyFullError
 
@@ -263,8 +264,26 @@ def create_app(study_dir: Path, db_path: Path | None = None) -> FastAPI:
     return app
 
 
+def check_port(host: str, port: int) -> None:
+    """Fail with a clear error before the server starts if it could not bind (uvicorn would log and exit)."""
+    import socket
+
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+    except socket.gaierror as e:
+        raise StudyError(f"--host {host!r} is not an address of this machine: {e}", "use 127.0.0.1") from None
+    family, _, _, _, addr = infos[0]
+    with socket.socket(family, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as uvicorn does: TIME_WAIT is no obstacle
+        try:
+            s.bind(addr)
+        except OSError as e:
+            raise StudyError(f"cannot listen on {host}:{port}: {e.strerror}", "choose another --port") from None
+
+
 def serve(study_dir: Path, host: str = "127.0.0.1", port: int = 8765, db_path: Path | None = None) -> None:
     import uvicorn
 
     app = create_app(study_dir, db_path)
+    check_port(host, port)
     uvicorn.run(app, host=host, port=port, log_level="warning")

@@ -18,8 +18,9 @@ from contextlib import closing, contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import TextIO
 
-from resinhr.evaluation.study.design import StudyError
+from resinhr.evaluation.study.errors import StudyError
 
 PARTICIPANT_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,39}$")
 _ASSIGN_ALPHABET = "ABCDEFGHJKLMNPQRSTUVWXYZ23456789"  # no 0/O or 1/I: ids are read and typed back
@@ -211,13 +212,21 @@ def export_csv(answers: list[Answer], out: Path, unblind: dict[str, tuple[str, s
     cols = ["participant_id", "slot", "position", "clip_id", "ga", "ec", "on", "answered_at", "answered_unix"]
     if unblind is not None:
         cols += ["utterance", "configuration"]
-    with Path(out).open("w", newline="", encoding="utf-8") as f:
-        w = csv.writer(f)
-        w.writerow(cols)
-        for a in answers:
-            row: list[object] = [a.participant_id, a.slot, a.position, a.clip_id, a.ga, a.ec, a.on, iso(a.answered_at)]
-            row.append(f"{a.answered_at:.3f}")
-            if unblind is not None:
-                row += list(unblind.get(a.clip_id, ("", "")))
-            w.writerow(row)
+    try:
+        Path(out).parent.mkdir(parents=True, exist_ok=True)
+        with Path(out).open("w", newline="", encoding="utf-8") as f:
+            _write_rows(f, cols, answers, unblind)
+    except OSError as e:
+        raise StudyError(f"cannot write {out}: {e.strerror or e}", "give a writable --out file") from None
     return len(answers)
+
+
+def _write_rows(f: TextIO, cols: list[str], answers: list[Answer], unblind: dict[str, tuple[str, str]] | None) -> None:
+    w = csv.writer(f)
+    w.writerow(cols)
+    for a in answers:
+        row: list[object] = [a.participant_id, a.slot, a.position, a.clip_id, a.ga, a.ec, a.on, iso(a.answered_at)]
+        row.append(f"{a.answered_at:.3f}")
+        if unblind is not None:
+            row += list(unblind.get(a.clip_id, ("", "")))
+        w.writerow(row)
