@@ -31,7 +31,7 @@ from resinhr.evaluation.study.errors import StudyError
 from resinhr.evaluation.study.files import ClipEntry, Manifest, StudyInfo, write_study_files
 
 TURN_FILES = ("turn.json", "motion.json", "executed.json", "speech.wav")
-CLIP_TITLE = "Clip"  # the same for every clip: a title must not tell clips apart
+CLIP_TITLE = None  # the study page numbers the clips; a heading in the player would add nothing (and must never differ)
 DEFAULT_TITLE = "How does the robot move when it speaks?"
 DEFAULT_CONSENT = (
     "I agree to take part in this study. I will watch short clips of a robot speaking and rate its "
