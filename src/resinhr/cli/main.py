@@ -23,11 +23,27 @@ app = typer.Typer(
 err_console = Console(stderr=True, highlight=False)
 
 
-def _register_all() -> None:
-    from resinhr.cli import chat, check, config_cmd, demo, dialogue, library, perception, pipeline, speech, timing
+# one command module a line, in the order `resinhr --help` lists them
+_COMMAND_MODULES = (
+    "check",
+    "config_cmd",
+    "demo",
+    "library",
+    "perception",
+    "speech",
+    "timing",
+    "dialogue",
+    "pipeline",
+    "chat",
+    "study",
+)
 
-    for module in (check, config_cmd, demo, library, perception, speech, timing, dialogue, pipeline, chat):
-        module.register(app)
+
+def _register_all() -> None:
+    import importlib
+
+    for name in _COMMAND_MODULES:
+        importlib.import_module(f"resinhr.cli.{name}").register(app)
 
 
 _register_all()
