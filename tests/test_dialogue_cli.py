@@ -68,7 +68,7 @@ def test_reply_with_no_llm_needs_a_line(capsys):
 def test_reply_with_no_llm_and_a_given_line(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("RESINHR_DIALOGUE__RETRIEVER", "lexical")
     code, out, err = run(
-        ["plan", "hello there", "--llm", "none", "--say", "Hello! Nice to meet you.", "--out", str(tmp_path)], capsys
+        ["reply", "hello there", "--llm", "none", "--say", "Hello! Nice to meet you.", "--out", str(tmp_path)], capsys
     )
     assert code == 0, err
     assert "reply (given)" in out and "composer" in out
