@@ -132,7 +132,16 @@ def test_turn_files_are_consistent(said) -> None:  # type: ignore[no-untyped-def
     assert ex["dt"] == pytest.approx(0.02)
     assert ex["names"] == list(tr.names) and len(ex["names"]) == 26
     assert len(ex["angles"]) == len(tr.times) and all(len(r) == 26 for r in ex["angles"])
+    # when each row was read, from the utterance start: on the virtual clock one motion cycle apart
+    perf = result.performance
+    assert ex["times"] == pytest.approx(list(tr.times - perf.speech_started_at), abs=1e-4)
+    assert ex["times"][0] == pytest.approx(0.0, abs=1e-4)
+    assert np.diff(ex["times"]) == pytest.approx(0.02, abs=1e-4)
     assert (out / "speech.wav").stat().st_size > 44 + 2 * 16000  # at least a second of 16-bit audio
+    # the views of the turn, made from these files
+    assert _paths["report"] == out / "report.html" and _paths["report"].stat().st_size > 50_000
+    assert {_paths["figure_trajectories"].name, _paths["figure_jerk"].name} == {"trajectories.png", "jerk.png"}
+    assert result.report_errors == []
 
 
 def test_trace_records_the_turn_and_history_and_show_print_it(said, cfg, capsys, monkeypatch) -> None:  # type: ignore[no-untyped-def]

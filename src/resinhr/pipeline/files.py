@@ -1,14 +1,19 @@
-"""The turn folder: turn.json, motion.json, motion.py, speech.wav, executed.json (docs/turn-files.md)."""
+"""The turn folder: turn.json, motion.json, motion.py, speech.wav, executed.json, report.html and
+figures/ (docs/turn-files.md)."""
 
 from __future__ import annotations
 
 import json
+import logging
+import shutil
 from pathlib import Path
 from typing import Any
 
 from resinhr.core.errors import InputFileError
 from resinhr.motion.formats.choregraphe import dump_choregraphe
 from resinhr.motion.formats.jsonfmt import dump_json
+
+log = logging.getLogger(__name__)
 
 
 def qi_script(result: Any, nao_url: str = "tcp://127.0.0.1:9559") -> str:
@@ -45,8 +50,15 @@ if __name__ == "__main__":
     )
 
 
-def write_turn(result: Any, out: Path, nao_url: str = "tcp://127.0.0.1:9559") -> dict[str, Path]:
-    """Write the turn's files to ``out``; returns their paths by name."""
+def write_turn(
+    result: Any, out: Path, nao_url: str = "tcp://127.0.0.1:9559", *, report: bool = True, figures: bool = True
+) -> dict[str, Path]:
+    """Write the turn's files to ``out``; returns their paths by name.
+
+    report.html and figures/ are made from the files just written; when one cannot be made, the
+    other files stay, the reason is in ``result.report_errors`` and the log, and no stale view of
+    an earlier turn in the same folder is left behind.
+    """
     from resinhr.cli.speech import write_wav
 
     try:
@@ -66,11 +78,43 @@ def write_turn(result: Any, out: Path, nao_url: str = "tcp://127.0.0.1:9559") ->
             write_wav(paths["speech"], result.clip.pcm, result.clip.sample_rate)
         else:
             del paths["speech"]  # a predicted clip has no audio
+            (out / "speech.wav").unlink(missing_ok=True)  # an earlier turn's voice is not this one's
         paths["executed"].write_text(json.dumps(executed_doc(result)) + "\n", encoding="utf-8")
     except OSError as e:
         raise InputFileError(f"cannot write the turn files to {out}: {e}", "choose another --out") from None
     result.out_dir = out
+    paths.update(write_views(result, out, report=report, figures=figures))
     return paths
+
+
+def write_views(result: Any, out: Path, *, report: bool = True, figures: bool = True) -> dict[str, Path]:
+    """report.html and figures/*.png for the turn folder ``out``; failures go to ``result.report_errors``.
+
+    A view that is not written (turned off, or failed) is removed: one left from an earlier turn
+    in the same folder would show that turn.
+    """
+    from resinhr.pipeline.report import write_figures, write_report
+
+    made: dict[str, Path] = {}
+    errors: list[str] = []
+    jobs = (
+        (report, out / "report.html", lambda: {"report": write_report(out)}),
+        (figures, out / "figures", lambda: {f"figure_{p.stem}": p for p in write_figures(out)}),
+    )
+    for wanted, target, job in jobs:
+        if wanted:
+            try:
+                made.update(job())
+                continue
+            except Exception as e:  # a view that fails must not cost the turn its files
+                log.warning("could not write %s for turn %s", target, getattr(result, "id", "?"), exc_info=True)
+                errors.append(f"{target.name}: {e}")
+        if target.is_dir():
+            shutil.rmtree(target, ignore_errors=True)
+        else:
+            target.unlink(missing_ok=True)
+    result.report_errors = errors
+    return made
 
 
 def executed_doc(result: Any) -> dict[str, Any]:
@@ -78,8 +122,12 @@ def executed_doc(result: Any) -> dict[str, Any]:
     dt = float(getattr(result.performance, "cycle", 0.0)) or (
         float(tr.times[1] - tr.times[0]) if len(tr.times) > 1 else 0.0
     )
+    perf = result.performance
+    # the utterance start, as the metrics take it: speech and motion start together there
+    start = next((t for t in (perf.speech_started_at, perf.motion_started_at) if t is not None), tr.started_at)
     return {
         "dt": round(dt, 6),
         "names": list(tr.names),
+        "times": [round(float(t - start), 4) for t in tr.times],
         "angles": [[round(float(a), 6) for a in row] for row in tr.angles],
     }

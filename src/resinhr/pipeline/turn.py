@@ -133,6 +133,8 @@ class TurnResult:
     gate_checks: int
     inputs: dict[str, Any] = field(default_factory=dict)
     out_dir: Path | None = None
+    #: why report.html or the figures could not be written (write_turn keeps the other files)
+    report_errors: list[str] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
         p = self.performance
