@@ -69,7 +69,7 @@ def _speech_round_trip(cfg: ResinConfig, out: Path, console: Console) -> dict:
 
 def _whole_turn(cfg: ResinConfig, out: Path, llm: str, console: Console) -> dict:
     """One whole turn from the user's recording to the simulated NAO (virtual clock)."""
-    from resinhr.cli.pipeline import perform_turn
+    from resinhr.cli.pipeline import perform_turn, report_problems, turn_files
     from resinhr.core.clock import VirtualClock
     from resinhr.pipeline import TurnRunner
 
@@ -96,7 +96,8 @@ def _whole_turn(cfg: ResinConfig, out: Path, llm: str, console: Console) -> dict
         f"e_sync {m['e_sync'] * 1000:.1f} ms, {result.gate_checks} safety-gate check(s)"
     )
     console.print("latencies (ms): " + ", ".join(f"{k.removesuffix('_ms')} {v:.0f}" for k, v in lat.items()))
-    console.print(f"turn files in {out / 'turn'} (turn.json, motion.json, motion.py, speech.wav, executed.json)")
+    console.print(f"turn files in {out / 'turn'} ({turn_files(result)}); open report.html in a browser to watch it")
+    report_problems(result, console)
     return {"id": result.id, "status": result.status, "metrics": {k: m[k] for k in ("tsa_ms", "jerk", "e_sync")},
             "latency_ms": lat, "reply_source": result.reply.source, "llm": llm}  # fmt: skip
 

@@ -142,7 +142,20 @@ def summary(result: Any, console: Console) -> None:
         said = " ".join(w["text"] for w in d["words_spoken"])
         console.print(f"[yellow]stopped[/]: said “{said}”")
     if result.out_dir is not None:
-        console.print(f"turn files in {result.out_dir}/ (turn.json, motion.json, motion.py, speech.wav, executed.json)")
+        console.print(f"turn files in {result.out_dir}/ ({turn_files(result)})")
+    report_problems(result, console)
+
+
+def turn_files(result: Any) -> str:
+    """The turn folder's files (docs/turn-files.md) that this turn wrote."""
+    names = ("turn.json", "motion.json", "motion.py", "speech.wav", "executed.json", "report.html", "figures/")
+    return ", ".join(n for n in names if (result.out_dir / n.rstrip("/")).exists())
+
+
+def report_problems(result: Any, console: Console) -> None:
+    """The turn is done and its files are written; a view that failed is said, not hidden."""
+    for problem in getattr(result, "report_errors", []):
+        console.print(f"[yellow]warning[/]: {problem} (rewrite it with `resinhr report {result.out_dir}`)")
 
 
 def show_record(rec: dict[str, Any], console: Console) -> None:
@@ -192,6 +205,7 @@ def register(app: typer.Typer) -> None:
         result = perform_turn(runner, cfg, lambda r: r.say(text, emotion, valence, arousal), out or Path("out/turn"))
         if as_json:
             typer.echo(json.dumps(result.to_dict(), indent=1, ensure_ascii=False))
+            report_problems(result, console)  # on stderr
         else:
             summary(result, console)
 
@@ -216,6 +230,7 @@ def register(app: typer.Typer) -> None:
         result = perform_turn(runner, cfg, lambda r: r.respond(audio, say), out or Path("out/turn"))
         if as_json:
             typer.echo(json.dumps(result.to_dict(), indent=1, ensure_ascii=False))
+            report_problems(result, console)  # on stderr
         else:
             summary(result, console)
 
