@@ -35,6 +35,7 @@ _COMMAND_MODULES = (
     "dialogue",
     "pipeline",
     "chat",
+    "report",
     "study",
 )
 
