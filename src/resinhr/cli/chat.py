@@ -74,7 +74,8 @@ def register(app: typer.Typer) -> None:
             if t.result is not None:
                 t.out_dir = out / t.result.id
                 try:
-                    write_turn(t.result, t.out_dir, cfg.robot.naoqi_url)
+                    # paper figures (matplotlib, ~0.7 s) would delay listening again: `resinhr report` makes them
+                    write_turn(t.result, t.out_dir, cfg.robot.naoqi_url, figures=False)
                     if store is not None:
                         store.record(t.result)
                 except ResinError as e:
