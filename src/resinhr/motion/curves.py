@@ -98,6 +98,34 @@ class CurveSet:
             poly=poly,
         )
 
+    @classmethod
+    def build_auto(
+        cls, joints: tuple[str, ...], times: np.ndarray, angles: np.ndarray, starts: np.ndarray
+    ) -> CurveSet:
+        """``build`` with Choregraphe's automatic handles, compiled (see ``_curvekernels``); the
+        angle extremes and the time-linear derivative extremes come ready."""
+        from resinhr.motion._curvekernels import compile_auto
+
+        st = np.ascontiguousarray(starts, dtype=np.int64)
+        t0, t1, ca, ct, linear, poly, ext, dext = compile_auto(
+            np.ascontiguousarray(times, dtype=float), np.ascontiguousarray(angles, dtype=float), st
+        )
+        cs = cls(
+            joints=joints,
+            seg_start=st - np.arange(len(st)),
+            t0=t0,
+            t1=t1,
+            ca=ca,
+            ct=ct,
+            time_linear=linear,
+            end_angle=angles[st[1:] - 1],
+            start_angle=angles[st[:-1]],
+            poly=(poly[0], poly[1], poly[2], poly[3]),
+        )
+        cs.__dict__["_extremes"] = (ext[0], ext[1], ext[2], ext[3])
+        cs.__dict__["_linear_dext"] = tuple(dext)
+        return cs
+
     # -- evaluation -------------------------------------------------------------------------------
 
     def _solve_u(self, seg: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -277,21 +305,7 @@ class CurveSet:
         Time-linear segments are exact (v is quadratic, acc linear and jerk constant in local time);
         other segments are sampled at ``samples_nonlinear`` values of u.
         """
-        S = len(self.ca)
-        _p0, p1, p2, p3 = self.poly
-        dur = self.t1 - self.t0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            tv = np.where(np.abs(p3) > 1e-300, -p2 / (3.0 * p3), 0.0)
-        tv = np.where((tv > 0) & (tv < dur), tv, 0.0)
-        v0, v1, vv = np.abs(p1), np.abs(p1 + dur * (2 * p2 + 3 * dur * p3)), np.abs(p1 + tv * (2 * p2 + 3 * tv * p3))
-        vmax = np.maximum(np.maximum(v0, v1), vv)
-        uv = np.where(vmax == v0, 0.0, np.where(vmax == v1, 1.0, tv / np.maximum(dur, 1e-300)))
-        a0, a1 = np.abs(2 * p2), np.abs(2 * p2 + 6 * p3 * dur)
-        amax = np.maximum(a0, a1)
-        ua = np.where(a0 >= a1, 0.0, 1.0)
-        jmax = np.abs(6 * p3)
-        uj = np.zeros(S)
-        res = [vmax, uv, amax, ua, jmax, uj]
+        res = list(self.__dict__.get("_linear_dext") or self._linear_derivative_extremes())
         nonlin = np.flatnonzero(~self.time_linear)
         if len(nonlin):
             U = np.broadcast_to(np.linspace(0.0, 1.0, samples_nonlinear), (len(nonlin), samples_nonlinear))
@@ -305,6 +319,23 @@ class CurveSet:
                 res[2 * k][nonlin] = np.abs(arr[rows, i])
                 res[2 * k + 1][nonlin] = U[rows, i]
         return tuple(res)
+
+    def _linear_derivative_extremes(self) -> tuple[np.ndarray, ...]:
+        """Max |v|, |acc|, |jerk| and their u per segment, exact where the segment is time-linear."""
+        S = len(self.ca)
+        _p0, p1, p2, p3 = self.poly
+        dur = self.t1 - self.t0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tv = np.where(np.abs(p3) > 1e-300, -p2 / (3.0 * p3), 0.0)
+        tv = np.where((tv > 0) & (tv < dur), tv, 0.0)
+        v0, v1, vv = np.abs(p1), np.abs(p1 + dur * (2 * p2 + 3 * dur * p3)), np.abs(p1 + tv * (2 * p2 + 3 * tv * p3))
+        vmax = np.maximum(np.maximum(v0, v1), vv)
+        uv = np.where(vmax == v0, 0.0, np.where(vmax == v1, 1.0, tv / np.maximum(dur, 1e-300)))
+        a0, a1 = np.abs(2 * p2), np.abs(2 * p2 + 6 * p3 * dur)
+        amax = np.maximum(a0, a1)
+        ua = np.where(a0 >= a1, 0.0, 1.0)
+        jmax = np.abs(6 * p3)
+        return vmax, uv, amax, ua, jmax, np.zeros(S)
 
     @cached_property
     def joint_extremes(self) -> tuple[np.ndarray, np.ndarray]:

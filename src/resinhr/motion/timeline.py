@@ -202,8 +202,8 @@ class Timeline:
 
     # -- curves -----------------------------------------------------------------------------------
 
-    def _points(self, start: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Concatenated curve points (t = 0 start, then keys) of every track, their handles, offsets."""
+    def _concatenated(self, start: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Concatenated curve points (t = 0 start, then keys) of every track, and their offsets."""
         tracks = self.tracks
         sizes = np.fromiter((len(t.times) + 1 for t in tracks), dtype=np.int64, count=len(tracks))
         starts = np.concatenate([[0], np.cumsum(sizes)])
@@ -212,8 +212,12 @@ class Timeline:
         for t in tracks:
             pieces_t += [(0.0,), t.times]
             pieces_a += [(float(start[t.joint]),), t.angles]
-        times = np.concatenate(pieces_t)
-        angles = np.concatenate(pieces_a)
+        return np.concatenate(pieces_t), np.concatenate(pieces_a), starts
+
+    def _points(self, start: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Concatenated curve points (t = 0 start, then keys) of every track, their handles, offsets."""
+        tracks = self.tracks
+        times, angles, starts = self._concatenated(start)
         if self.interpolation == "linear":
             return times, angles, linear_handles(times, angles, starts), starts
         h = auto_handles(times, angles, starts)
@@ -237,8 +241,12 @@ class Timeline:
         cached = self.__dict__.get("_curve_cache")
         if cached is not None and cached[0] == key:
             return cached[1]
-        times, angles, handles, starts = self._points(start)
-        cs = CurveSet.build(self.names, times, angles, handles, starts)
+        if self.interpolation != "linear" and all(t.handles is None for t in self.tracks) and self.tracks:
+            times, angles, starts = self._concatenated(start)
+            cs = CurveSet.build_auto(self.names, times, angles, starts)
+        else:
+            times, angles, handles, starts = self._points(start)
+            cs = CurveSet.build(self.names, times, angles, handles, starts)
         self.__dict__["_curve_cache"] = (key, cs)
         return cs
 
