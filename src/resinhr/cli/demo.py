@@ -30,7 +30,7 @@ from resinhr.motion.examples import EXAMPLES, example_path
 from resinhr.motion.formats import load_motion, save_motion
 from resinhr.motion.repair import repair
 from resinhr.motion.verifier import VerifyContext, verify
-from resinhr.robot import fastcheck
+from resinhr.motion.verifier import warm_up as warm_up_verifier
 from resinhr.robot.balance import TOTAL_MASS, center_of_mass
 from resinhr.robot.render import render_poses
 
@@ -132,7 +132,7 @@ def register(app: typer.Typer) -> None:
         )
         summary: dict = {"motions": {}, "speech": _speech_round_trip(cfg, out, console)}
         t0 = time.perf_counter()
-        fastcheck.warm_up()  # compiles the collision/balance loop on a machine's first run, then loads it
+        warm_up_verifier()  # compiles the curve and collision/balance kernels on a machine's first run, then loads them
         console.print(f"verifier ready in {(time.perf_counter() - t0) * 1000:.0f} ms")
         for name in EXAMPLES:
             tl = load_motion(example_path(name))

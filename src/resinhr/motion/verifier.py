@@ -538,3 +538,9 @@ def _frame_slice(frames: dict[str, ChainFrames], i: int) -> dict[str, ChainFrame
         for k, cf in frames.items()
         if not still(cf)
     }
+
+
+def warm_up() -> None:
+    """Compile (or load the cached) kernels of a verification: curves, collision and balance."""
+    fastcheck.warm_up()
+    verify(Timeline.from_naoqi(["HeadYaw"], [[0.5, 1.0]], [[0.1, 0.0]]))
