@@ -106,6 +106,11 @@ class SpeechConfig(_Section):
         None, description="duration-model fit to use (default: the user data dir, else the packaged fit)"
     )
     play_audio: bool = Field(False, description="play espeak-ng speech on the speakers (sounddevice)")
+    emotion_voice: bool = Field(
+        True,
+        description="the voice follows each segment's emotion, valence and arousal (pitch, rate, volume, "
+        "pauses); false: every segment in the neutral voice (the NoEmotion ablation)",
+    )
 
 
 #: Names of the normalised prosodic features the fusion weights may refer to.
@@ -294,6 +299,16 @@ class DialogueConfig(_Section):
     max_segments: int = Field(6, ge=1, le=20)
     history_turns: int = Field(6, ge=0, le=50, description="earlier exchanges shown to the reply channel")
     persona: str = Field("a friendly, attentive NAO robot", min_length=1, description="who the reply channel speaks as")
+    composer_mode: Literal["full", "predefined", "speech_only", "no_emotion"] = Field(
+        "full",
+        description="the offline composer's preset: full; predefined (the best library gesture as authored); "
+        "speech_only (beats, no semantic choice); no_emotion",
+    )
+    gesture_emotion: bool = Field(
+        True,
+        description="channel 2 uses the segment's emotion (examples re-ranked by it, the prompt's style, the "
+        "composer's modulation); false: gestures are planned as for a neutral segment",
+    )
 
 
 class TimingConfig(_Section):
@@ -328,6 +343,22 @@ class TimingConfig(_Section):
     )
     simplify_amplitude: float = Field(0.5, gt=0.0, le=1.0, description="share of each stroke's excursion kept")
     min_rest_s: float = Field(0.6, gt=0.0, description="shortest return to rest")
+    align_strokes: bool = Field(
+        True,
+        description="duration-aware alignment: strokes pinned to their anchor words, the last key to the speech "
+        "end; false: the planner's keyframes are performed as planned (TSA still measures them against the "
+        "words alignment would have used)",
+    )
+    align_speech: Literal["synthesized", "predicted"] = Field(
+        "synthesized",
+        description="the speech times alignment uses: the synthesized clip's (when the TTS synthesizes before "
+        "speaking) or the duration model's prediction",
+    )
+    degrade: bool = Field(
+        True,
+        description="the SyncMonitor acts on drift (resync, simplify, hold, return to rest); false: it only "
+        "measures e_sync and the motion runs as sent",
+    )
 
 
 class PipelineConfig(_Section):
@@ -337,6 +368,11 @@ class PipelineConfig(_Section):
         True,
         description="perform segment i while segment i+1 is planned (one performance per segment); "
         "false: plan the whole turn, then perform it as one",
+    )
+    plan_duration: Literal["predicted", "text"] = Field(
+        "predicted",
+        description="the duration channel 2 plans each segment's gesture for: the speech duration model's T̂, or "
+        "the text's reading time at 150 words per minute (knows the words, not the voice)",
     )
     trace: bool = Field(True, description="record every turn in the trace database")
     trace_path: str | None = Field(

@@ -28,7 +28,7 @@ from __future__ import annotations
 import re
 import time
 from collections.abc import Collection, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -36,6 +36,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError
 
 from resinhr.core.config import ResinConfig, load_config
 from resinhr.core.errors import LLMCancelledError, LLMError, MotionFormatError
+from resinhr.core.speech import Emotion
 from resinhr.core.violations import Repair, Violation, ViolationKind
 from resinhr.dialogue.llm import LLM, CancelToken, NoLLM
 from resinhr.dialogue.prompts import render
@@ -324,6 +325,12 @@ def choose_mode(attempts: list[GestureAttempt]) -> tuple[Mode, str]:
 # -- the planner ----------------------------------------------------------------------------------
 
 
+def neutral_affect(segment: ReplySegment) -> ReplySegment:
+    """The segment as channel 2 sees it with ``dialogue.gesture_emotion`` off: same words and voice,
+    no emotion (prompt style, examples and the composer's modulation all become neutral)."""
+    return replace(segment, emotion=Emotion.NEUTRAL, valence=0.0, arousal=0.0, emotion_words=())
+
+
 @dataclass
 class GesturePlanner:
     """Algorithm 1 for one segment at a time; holds what every segment shares."""
@@ -374,6 +381,8 @@ class GesturePlanner:
         k = self.config.dialogue.top_k
         if k <= 0:
             return []
+        if not self.config.dialogue.gesture_emotion:  # examples by meaning alone, no emotion re-rank
+            return self.retriever.retrieve(segment.text, None, None, None, k, exclude)
         return self.retriever.retrieve(
             segment.text, segment.emotion.value, segment.valence, segment.arousal, k, exclude
         )
@@ -402,6 +411,8 @@ class GesturePlanner:
         target_duration: float,
     ) -> GesturePlan:
         t_start = time.perf_counter()
+        if not self.config.dialogue.gesture_emotion:
+            segment = neutral_affect(segment)
         body = self.vctx.body
         start = body.posture("StandInit")
         if previous_pose:
@@ -590,6 +601,13 @@ def plan_gestures(
     return make_planner(config, llm, retriever, composer, cancel).plan(segment, previous_pose, target_duration)
 
 
+def composer_options(config: ResinConfig) -> ComposerOptions:
+    """The offline composer's switches from ``dialogue.composer_mode`` and ``dialogue.gesture_emotion``."""
+    d = config.dialogue
+    options = replace(ComposerOptions.preset(d.composer_mode), k=max(1, d.top_k))
+    return options if d.gesture_emotion else replace(options, emotion=False)
+
+
 def make_planner(
     config: ResinConfig | None = None,
     llm: LLM | NoLLM | None = None,
@@ -605,7 +623,7 @@ def make_planner(
     retriever = retriever or make_retriever(config.dialogue.retriever)
     if composer is None:
         shared = getattr(retriever, "retriever", None)
-        options = ComposerOptions(k=max(1, config.dialogue.top_k))
+        options = composer_options(config)
         composer = OfflineComposer(
             MotionComposer(retriever=shared, options=options, context=VerifyContext.from_config(config))
         )

@@ -18,7 +18,7 @@ from pydantic import ValidationError
 
 from resinhr.core.config import ResinConfig, load_config
 from resinhr.core.errors import LLMError, LLMResponseError
-from resinhr.core.speech import Emotion
+from resinhr.core.speech import Emotion, VoiceSettings
 from resinhr.core.turn import UserTurn
 from resinhr.dialogue.llm import LLM, CancelToken, ChatResult, NoLLM
 from resinhr.dialogue.prompts import render
@@ -131,7 +131,17 @@ def reply_messages(turn: UserTurn, history: Conversation | None, config: ResinCo
     )
 
 
-def segments_from_model(model: ReplyModel, voice: str) -> list[ReplySegment]:
+def voice_for(
+    emotion: Emotion, valence: float, arousal: float, voice: str, emotional: bool = True
+) -> VoiceSettings:
+    """A segment's voice: the emotion mapping, or with ``emotional`` false (``speech.emotion_voice``)
+    the neutral voice whatever the segment's emotion."""
+    if not emotional:
+        return prosody_for(Emotion.NEUTRAL, 0.0, 0.0, voice)
+    return prosody_for(emotion, valence, arousal, voice)
+
+
+def segments_from_model(model: ReplyModel, voice: str, emotional: bool = True) -> list[ReplySegment]:
     out = []
     for i, s in enumerate(model.segments):
         emo = Emotion.parse(s.emotion)
@@ -142,7 +152,7 @@ def segments_from_model(model: ReplyModel, voice: str) -> list[ReplySegment]:
                 emotion=emo,
                 valence=float(s.valence),
                 arousal=float(s.arousal),
-                voice=prosody_for(emo, s.valence, s.arousal, voice),
+                voice=voice_for(emo, s.valence, s.arousal, voice, emotional),
                 emotion_words=tuple(w.strip() for w in s.emotion_words if w.strip())[:4],
             )
         )
@@ -195,7 +205,9 @@ def plan_reply(
                 f"the {llm.name} LLM's reply was malformed twice: {e}",
                 "use a more capable model (llm.backend = 'openai') or give the line with --say",
             ) from None
-        return Reply(segments_from_model(model, config.speech.voice), "llm", calls, errors)
+        return Reply(
+            segments_from_model(model, config.speech.voice, config.speech.emotion_voice), "llm", calls, errors
+        )
     raise AssertionError("unreachable")
 
 
@@ -243,6 +255,6 @@ def given_reply(
     limit = config.dialogue.max_segments if max_segments is None else int(max_segments)  # type: ignore[arg-type]
     if len(phrases) > limit:
         phrases = [*phrases[: limit - 1], " ".join(phrases[limit - 1 :])]
-    voice = prosody_for(emo, v, a, config.speech.voice)
+    voice = voice_for(emo, v, a, config.speech.voice, config.speech.emotion_voice)
     segs = [ReplySegment(i, p, emo, v, a, voice) for i, p in enumerate(phrases)]
     return Reply(segs, "given")

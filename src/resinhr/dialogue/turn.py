@@ -83,13 +83,13 @@ class SegmentScanner:
         return found
 
 
-def early_segment(obj_text: str, voice: str) -> ReplySegment | None:
+def early_segment(obj_text: str, voice: str, emotional: bool = True) -> ReplySegment | None:
     """The first segment from its streamed JSON object, if it validates on its own."""
     try:
         seg = SegmentModel.model_validate(json.loads(obj_text))
     except (ValueError, ValidationError):
         return None
-    return segments_from_model(ReplyModel(segments=[seg]), voice)[0]
+    return segments_from_model(ReplyModel(segments=[seg]), voice, emotional)[0]
 
 
 def default_durations(config: ResinConfig) -> Callable[[ReplySegment], float]:
@@ -162,7 +162,7 @@ async def plan_turn(
             if started.is_set():
                 return
             for obj in scanner.feed(piece):
-                seg = early_segment(obj, config.speech.voice)
+                seg = early_segment(obj, config.speech.voice, config.speech.emotion_voice)
                 if seg is not None:
                     started.set()
                     early_seg = seg

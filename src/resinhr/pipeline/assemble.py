@@ -5,6 +5,9 @@
   words. Keys are grouped into gestures between the moments the motion is back near its rest pose;
   each gesture's stroke is its key farthest from rest, anchored to the word whose onset is nearest
   the stroke's planned time (scaled from the predicted onto the actual duration).
+- ``as_planned``: with ``timing.align_strokes`` off, the planned keyframes as they are, wrapped
+  with the anchors alignment would have pinned (each stroke at its planned time ↔ its word's onset,
+  the motion's end ↔ the speech end), so TSA measures how far the unaligned motion is from them.
 - ``concat_timelines`` / ``concat_clips``: the turn's timeline and speech, absolute from the
   utterance start. Segment i+1 starts where segment i ends (the later of its speech and motion end),
   so speech gets silence where a motion runs over; every joint any segment moves is in every
@@ -21,9 +24,11 @@ from dataclasses import replace
 
 import numpy as np
 
+from resinhr.core.config import TimingConfig
 from resinhr.core.speech import SpeechClip, WordTiming
 from resinhr.motion.keys import TIME_DECIMALS
 from resinhr.motion.timeline import Timeline, Track
+from resinhr.motion.verifier import VerifyContext
 from resinhr.timing.align import AlignedSegment, Anchor, ScheduledKey
 from resinhr.timing.plan import Gesture, GesturePhase, SegmentGestures
 
@@ -75,11 +80,13 @@ def gestures_from_timeline(
     onsets = np.array([w.start for w in clip.words])
     used: set[int] = set()
     gestures: list[Gesture] = []
+    stroke_times: list[float] = []  # in the plan, for a motion performed as planned (as_planned)
     last_word = -1
     for g in groups:
-        stroke = max(g, key=lambda i: dist[i])
-        if dist[stroke] < MIN_EXCURSION:
+        peak = max(g, key=lambda i: dist[i])
+        if dist[peak] < MIN_EXCURSION:
             continue
+        stroke = peak
         t = float(times[stroke]) * scale
         order = np.argsort(np.abs(onsets - t))
         # anchors must follow speaking order and stay distinct
@@ -98,9 +105,63 @@ def gestures_from_timeline(
         if k + 1 < len(g):
             phases.append(GesturePhase("retraction", tuple(pose[k + 1 :])))
         gestures.append(Gesture(f"g{len(gestures)}", tuple(phases), word))
+        stroke_times.append(float(times[stroke]))
     if not gestures:
         return None
-    return SegmentGestures(tuple(gestures), rest_pose={n: final[n] for n in names})
+    return SegmentGestures(
+        tuple(gestures), rest_pose={n: final[n] for n in names}, meta={"stroke_times": tuple(stroke_times)}
+    )
+
+
+def as_planned(
+    tl: Timeline,
+    start_pose: Mapping[str, float],
+    plan: SegmentGestures | None,
+    clip: SpeechClip,
+    context: VerifyContext,
+    config: TimingConfig,
+) -> AlignedSegment:
+    """The planner's motion as it was planned (``timing.align_strokes`` off): its timeline from
+    ``start_pose``, its keys, and the anchors ``align`` would have pinned — each stroke of ``plan``
+    (``gestures_from_timeline``: its pose at its planned time) ↔ its anchor word's onset in ``clip``,
+    the last key ↔ the speech end. Nothing is moved onto the speech."""
+    start = {j: float(start_pose[j]) for j in tl.names}
+    tl = tl.replace(start_pose=start)
+    times = np.unique(np.concatenate([t.times for t in tl.tracks]))
+    samp = tl.sample(times=times, start_pose=start)
+    strokes = list(plan.meta.get("stroke_times", ())) if plan is not None else []
+    at = {round(t, TIME_DECIMALS): i for i, t in enumerate(strokes)}
+    keys: list[ScheduledKey] = []
+    anchors: list[Anchor] = []
+    for i, t in enumerate(times):
+        g = at.get(round(float(t), TIME_DECIMALS))
+        last = i == len(times) - 1
+        role = "stroke" if g is not None else ("rest" if last else "hold")
+        keys.append(ScheduledKey(round(float(t), TIME_DECIMALS), samp.pose_at(i), role, g, g is not None or last))  # type: ignore[arg-type]
+        if g is not None and plan is not None:
+            w = int(plan.gestures[g].anchor)  # type: ignore[call-overload]
+            anchors.append(Anchor("stroke", i, float(t), clip.words[w].start, g, w, clip.words[w].text))
+    anchors.append(Anchor("segment_end", len(keys) - 1, keys[-1].time, float(clip.duration)))
+    bounds = np.concatenate([[0.0], times])
+    final = tl.final_pose(start)
+    return AlignedSegment(
+        timeline=tl,
+        keys=tuple(keys),
+        anchors=tuple(anchors),
+        beta=1.0,
+        predicted_duration=float(clip.duration),
+        gesture_time=tl.duration,
+        weights=tuple(float(w) for w in np.diff(bounds) / max(tl.duration, 1e-9)),
+        stretches=(),
+        clip_source=clip.source,
+        start_pose=start,
+        rest_pose={j: float(final[j]) for j in tl.names},
+        joints=tuple(tl.names),
+        plan=plan if plan is not None else SegmentGestures(()),
+        clip=clip,
+        config=config,
+        context=context,
+    )
 
 
 def time_scaled(tl: Timeline, factor: float) -> Timeline:

@@ -39,7 +39,14 @@ from resinhr.core.speech import SpeechClip, SpeechEvent
 from resinhr.core.turn import UserTurn
 from resinhr.motion.timeline import Timeline, Trajectory
 from resinhr.motion.verifier import VerifyContext
-from resinhr.pipeline.assemble import concat_clips, concat_timelines, gestures_from_timeline, turn_aligned
+from resinhr.pipeline.assemble import (
+    as_planned,
+    concat_clips,
+    concat_timelines,
+    gestures_from_timeline,
+    turn_aligned,
+)
+from resinhr.speech.duration import reading_time
 from resinhr.timing.align import AlignedSegment, ScheduledKey, align
 from resinhr.timing.metrics import anchor_specs, jerk, tsa
 from resinhr.timing.plan import SegmentGestures
@@ -279,6 +286,12 @@ class TurnRunner:
 
     # -- the turn ---------------------------------------------------------------------------------
 
+    def _plan_duration(self, seg: Any) -> float:
+        """The duration channel 2 plans a segment's gesture for (``pipeline.plan_duration``)."""
+        if self.config.pipeline.plan_duration == "text":
+            return reading_time(seg.text)
+        return float(self.durations.predict(seg.text, seg.voice))
+
     def _clip(self, seg: Any) -> tuple[SpeechClip, float]:
         t = time.perf_counter()
         if getattr(self.tts, "can_synthesize", False):
@@ -325,7 +338,7 @@ class TurnRunner:
                 cfg,
                 reply=reply,
                 planner=self.planner,
-                durations=lambda s: float(self.durations.predict(s.text, s.voice)),
+                durations=self._plan_duration,
                 previous_pose=start_pose,
                 cancel=self.cancel,
             )
@@ -416,7 +429,7 @@ class TurnRunner:
                 t0 = time.perf_counter()
                 async for ps in plan_turn(
                     user_turn, None, cfg, reply=reply, planner=self.planner,
-                    durations=lambda s: float(self.durations.predict(s.text, s.voice)),
+                    durations=self._plan_duration,
                     previous_pose=start_pose, cancel=self.cancel,
                 ):  # fmt: skip
                     clip, synth_ms = self._clip(ps.segment)
@@ -528,15 +541,24 @@ class TurnRunner:
         pose = dict(pose)
         t = time.perf_counter()
         note = ""
-        sg = gestures_from_timeline(g.timeline, g.start_pose or pose, clip, g.target_duration)
+        timing = self.config.timing
+        # the speech times alignment works on (timing.align_speech); the robot still speaks ``clip``
+        on = clip if timing.align_speech == "synthesized" else self.durations.predict_clip(seg.text, seg.voice)
+        sg = gestures_from_timeline(g.timeline, g.start_pose or pose, on, g.target_duration)
         al: AlignedSegment | None = None
-        if sg is None:
+        if not timing.align_strokes and g.timeline.tracks:
+            al = as_planned(g.timeline, pose, sg, clip, self.ctx.with_previous(pose), timing)
+            n = len(sg.gestures) if sg is not None else 0
+            note = f"alignment off: performed as planned ({n} stroke{'' if n == 1 else 's'} measured against their words)"
+        elif sg is None:
             note = "the planned motion has no stroke to anchor: the segment is spoken still"
         else:
             try:
-                al = align(sg, clip, seg.arousal, self.config.timing, self.ctx.with_previous(pose), pose)
+                al = align(sg, on, seg.arousal, timing, self.ctx.with_previous(pose), pose)
                 n = len(sg.gestures)
                 note = f"{n} stroke{'' if n == 1 else 's'} anchored to words"
+                if on is not clip:
+                    note += " (their predicted times)"
             except TimingError as e:
                 note = f"alignment failed ({e.message}): the segment is spoken still"
         if al is None:

@@ -80,6 +80,18 @@ class DurationFit:
         return cls(str(data["engine"]), str(data["voice"]), coefs, feats, dict(data.get("stats", {})))
 
 
+#: words per minute of ``reading_time``: a common rate for English read aloud
+READING_WPM = 150.0
+
+
+def reading_time(text: str, wpm: float = READING_WPM) -> float:
+    """Seconds ``text`` takes at a fixed reading rate: what a planner that knows the words but not
+    the voice (its rate, its pauses) would assume (``pipeline.plan_duration = "text"``)."""
+    if not wpm > 0:
+        raise SpeechError(f"reading rate {wpm} words/min is not positive", "use a rate such as 150")
+    return max(len(words_of(text)) * 60.0 / wpm, 0.1)
+
+
 def fit_key(engine: str, voice: str) -> str:
     return f"{engine}|{voice}"
 

@@ -23,6 +23,9 @@ running backwards, or moving more than ``clock_jump_s`` further than the robot's
 two progress reports — is noted and compensated, so no duration computed from the clock goes
 negative.
 
+With ``TimingConfig.degrade`` off the monitor only observes: e_sync is measured, and a degradation
+it would have made is noted (``degradation_off``) but not made.
+
 A new timeline never cuts in mid-movement: it takes over at the first instant ahead where the
 current plan moves every joint slower than ``switch_velocity`` (a stroke apex, a hold, a rest), and
 is verified from the pose there. Every degradation and every noted fault is a record in ``trace``.
@@ -62,7 +65,8 @@ class MotionProgress:
 @dataclass(frozen=True)
 class TraceEvent:
     """Something the monitor noticed: word_missing, anchor_missing, clock_jump, speech_stalled,
-    speech_resumed, speech_ended, motion_lag, switched."""
+    speech_resumed, speech_ended, motion_lag, switched, degradation_off (a degradation withheld
+    because ``TimingConfig.degrade`` is off)."""
 
     kind: str
     time: float
@@ -148,6 +152,7 @@ class SyncMonitor:
         self._pending: _Plan | None = None
         self._next_id = 0
         self._resting = False
+        self._withheld: set[str] = set()
         self._anchor_words = {a.word for a in aligned.anchors if a.kind == "stroke"}
         self._plan_words = {w.index: w.start for w in aligned.clip.words}
         self._plan_end = aligned.clip.duration
@@ -401,6 +406,12 @@ class SyncMonitor:
         t0 = _time.perf_counter()
         plan = self._plan
         assert plan is not None
+        if not self.cfg.degrade:
+            # observing only: what it would have done is noted once per kind, the plan runs on
+            if kind not in self._withheld:
+                self._withheld.add(kind)
+                self._note("degradation_off", now, would=kind, reason=reason)
+            return Decision("continue", now, f"timing.degrade is off ({kind} withheld)", self.e_sync, drift, plan.id)
         position, pose, vstep = self._switch(plan, now)
         switch_clock = plan.start + self.lag + position
         pose = {j: pose.get(j, self.aligned.start_pose[j]) for j in self.joints}
