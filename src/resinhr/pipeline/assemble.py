@@ -39,6 +39,8 @@ REST_TOLERANCE = 0.05
 MIN_LEAD_S = 0.3
 #: a gesture whose farthest key is this close to rest is no gesture (noise, a hold)
 MIN_EXCURSION = 0.03
+#: keys within this much (rad, every joint) of the farthest key are the apex held, not a new stroke
+APEX_TOLERANCE = 0.01
 
 
 def gestures_from_timeline(
@@ -82,11 +84,18 @@ def gestures_from_timeline(
     gestures: list[Gesture] = []
     stroke_times: list[float] = []  # in the plan, for a motion performed as planned (as_planned)
     last_word = -1
-    for g in groups:
+    for n, g in enumerate(groups):
         peak = max(g, key=lambda i: dist[i])
         if dist[peak] < MIN_EXCURSION:
             continue
-        stroke = peak
+        # the stroke is where the motion first arrives at its apex; later keys at that pose hold it
+        # (taking a later one would have the arm arrive early and wait for the word)
+        stroke = next(i for i in g if np.abs(samp.q[i] - samp.q[peak]).max() <= APEX_TOLERANCE)
+        if n > 0 and g[0] == stroke and g[0] > 0:
+            # a gesture that starts at its apex comes from the near-rest key before it (the dip
+            # between two nods, two beats): that key is its preparation, else a repeated stroke
+            # would flow into the next without moving
+            g = [g[0] - 1, *g]
         t = float(times[stroke]) * scale
         order = np.argsort(np.abs(onsets - t))
         # anchors must follow speaking order and stay distinct

@@ -6,10 +6,12 @@ anchor's *executed* time and the *actual playback* time of its speech anchor:
 - a stroke: when the executed trajectory reaches the stroke keyframe's pose, against the onset of
   its anchor word in the playback events;
 - the segment end: when the executed trajectory comes to rest at its final pose for good, against
-  the end of the speech (the ``done`` event).
+  the end of the speech (the ``done`` event) — unless the motion ends holding its last stroke, which
+  leaves no end movement to time (``anchor_specs``).
 
-"Reaches" means: the first trajectory sample at or after the previous anchor where every joint of
-the pose is within ``tol`` of it; when no sample gets that close (a simplified or resynchronized
+"Reaches" means: the first trajectory sample at or after the previous anchor (for a stroke that
+repeats the previous anchor's pose, once the motion has left it) where every joint of the pose is
+within ``tol`` of it; when no sample gets that close (a simplified or resynchronized
 stroke, a pose passed through between samples) the sample closest to it before the next anchor.
 Both are quantised to the trajectory's sampling, which for an executed trajectory is the motion
 cycle. Times are seconds from the speech start; ``motion_start`` says when the motion began on that
@@ -88,13 +90,29 @@ class TSAResult:
         return {"tsa_ms": round(self.tsa_ms, 3), "pairs": [p.to_dict() for p in self.pairs]}
 
 
-def anchor_specs(aligned: Any) -> list[AnchorSpec]:
-    """The anchors of an ``AlignedSegment``: each stroke's pose and the final pose."""
+def anchor_specs(aligned: Any, tol: float = 1e-6) -> list[AnchorSpec]:
+    """The anchors of an ``AlignedSegment``: each stroke's pose and the final pose.
+
+    A segment whose motion ends holding its last stroke (every key after it keeps the stroke's pose:
+    a posture taken on a word and kept) has no end movement, so it has no segment-end anchor: the
+    instant it "settles" would be the stroke itself, counted a second time against the speech end."""
     out = []
+    last_stroke: int | None = None
     for a in aligned.anchors:
         key = aligned.keys[a.key]
+        if a.kind == "segment_end" and last_stroke is not None and _holds(aligned.keys, last_stroke, a.key, tol):
+            continue
+        if a.kind == "stroke":
+            last_stroke = a.key
         out.append(AnchorSpec(a.kind, key.pose, a.motion_time, a.word, a.word_text, a.gesture))
     return out
+
+
+def _holds(keys: Sequence[Any], first: int, last: int, tol: float) -> bool:
+    pose = keys[first].pose
+    return all(
+        all(abs(float(k.pose.get(j, a)) - float(a)) <= tol for j, a in pose.items()) for k in keys[first + 1 : last + 1]
+    )
 
 
 def _distance(traj: Trajectory, pose: Mapping[str, float]) -> np.ndarray:
@@ -121,7 +139,14 @@ def executed_times(
         else:
             later = [s.planned_time for s in specs[n + 1 :] if s.kind == "stroke"]
             nxt = later[0] if later else np.inf
-            window = np.flatnonzero((np.arange(len(t)) >= lo) & (t <= nxt + motion_start + 1e-9))
+            start = lo
+            if n > 0 and d[lo] <= tol:
+                # already at this pose at the previous anchor (a repeated stroke: two nods, two beats):
+                # that is the previous one's hold; this one is reached once the motion has left it
+                left = np.flatnonzero(d[lo:] > tol)
+                if len(left):
+                    start = lo + int(left[0])
+            window = np.flatnonzero((np.arange(len(t)) >= start) & (t <= nxt + motion_start + 1e-9))
             if not len(window):
                 window = np.arange(lo, len(t))
             hit = window[d[window] <= tol]

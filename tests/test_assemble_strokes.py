@@ -1,0 +1,98 @@
+"""Planned keyframes → word-anchored strokes, and TSA on what the robot then executes: a held apex,
+repeated strokes (two nods), and a motion that ends holding its stroke."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from resinhr.core.clock import VirtualClock
+from resinhr.motion.timeline import Timeline, Trajectory
+from resinhr.pipeline.assemble import gestures_from_timeline
+from resinhr.robot.body import default_body
+from resinhr.speech import make_tts, prosody_for
+from resinhr.speech.playback import play_clip
+from resinhr.timing import align, anchor_specs, cycle_samples, tsa
+from resinhr.timing.metrics import AnchorSpec, executed_times
+from resinhr.timing.plan import Gesture, GesturePhase, SegmentGestures
+
+TEXT = "We should really plant some tomatoes in the garden this spring."
+
+
+@pytest.fixture(scope="module")
+def clip():
+    return make_tts().synthesize(TEXT, prosody_for("NEUTRAL"))
+
+
+@pytest.fixture(scope="module")
+def rest():
+    return default_body().posture("StandInit")
+
+
+def _tsa_ms(aligned, clip) -> dict[str, list[float]]:
+    res = tsa(cycle_samples(aligned.timeline, 0.02), anchor_specs(aligned), play_clip(clip, VirtualClock()).events)
+    out: dict[str, list[float]] = {"stroke": [], "segment_end": []}
+    for p in res.pairs:
+        out[p.kind].append(abs(p.offset) * 1000)
+    return out
+
+
+def test_a_held_apex_is_stroked_where_the_arm_first_arrives(clip, rest) -> None:
+    # the arm rises to its apex at 0.8 s and holds it (the second key a hair farther out) until 1.4 s
+    tl = Timeline.from_naoqi(["RShoulderPitch"], [[0.4, 0.8, 1.4, 1.9]], [[1.0, 0.3, 0.295, 1.4]])
+    sg = gestures_from_timeline(tl, rest, clip, clip.duration)
+    assert sg is not None and len(sg.gestures) == 1
+    assert sg.meta["stroke_times"] == (0.8,)
+    g = sg.gestures[0]
+    prep = g.phase("preparation")
+    assert prep is not None and all(abs(p["RShoulderPitch"] - 0.3) > 0.05 for p in prep.poses)
+    al = align(sg, clip)
+    err = _tsa_ms(al, clip)
+    # the arrival is the stroke: it lands on the word, it does not arrive early and wait
+    assert err["stroke"] and max(err["stroke"]) < 20.0
+
+
+def test_repeated_strokes_move_between_them(clip, rest) -> None:
+    # a double nod: down, back near rest (within the rest tolerance), down again
+    tl = Timeline.from_naoqi(["HeadPitch"], [[0.5, 0.9, 1.3, 1.8]], [[0.25, -0.03, 0.25, 0.0]])
+    sg = gestures_from_timeline(tl, rest, clip, clip.duration)
+    assert sg is not None and len(sg.gestures) == 2
+    second = sg.gestures[1]
+    prep = second.phase("preparation")
+    assert prep is not None and prep.poses[0]["HeadPitch"] == pytest.approx(-0.03, abs=1e-6)
+    al = align(sg, clip)
+    strokes = [k.time for k in al.keys if k.role == "stroke"]
+    assert len(strokes) == 2
+    q = cycle_samples(al.timeline, 0.02)
+    between = (q.times > strokes[0] + 0.02) & (q.times < strokes[1] - 0.02)
+    head = q.q[:, q.names.index("HeadPitch")]
+    assert head[between].min() < 0.25 - 0.1  # the head comes up between the nods
+    err = _tsa_ms(al, clip)
+    assert len(err["stroke"]) == 2 and max(err["stroke"]) < 20.0
+
+
+def test_a_repeated_pose_is_found_after_the_motion_left_it() -> None:
+    t = np.arange(0, 1.6, 0.02)
+    q = np.interp(t, [0.0, 0.5, 0.6, 0.8, 1.0, 1.4], [0.0, 0.25, 0.25, 0.1, 0.25, 0.0])
+    z = np.zeros((len(t), 1))
+    traj = Trajectory(t, ("HeadPitch",), q[:, None], z, z, z)
+    specs = [
+        AnchorSpec("stroke", {"HeadPitch": 0.25}, 0.5, 0),
+        AnchorSpec("stroke", {"HeadPitch": 0.25}, 1.0, 1),
+    ]
+    first, second = executed_times(traj, specs)
+    assert first == pytest.approx(0.5, abs=1e-9)
+    assert second == pytest.approx(1.0, abs=1e-9)  # not 0.52, still the first nod's hold
+
+
+def test_a_motion_that_ends_holding_its_stroke_has_no_end_anchor(clip) -> None:
+    held = SegmentGestures(
+        (Gesture("tilt", (GesturePhase("stroke", ({"HeadPitch": 0.2},)),), "plant"),), rest_pose={"HeadPitch": 0.2}
+    )
+    al = align(held, clip)
+    assert [a.kind for a in al.anchors] == ["stroke", "segment_end"]
+    assert [s.kind for s in anchor_specs(al)] == ["stroke"]
+    res = tsa(cycle_samples(al.timeline, 0.02), anchor_specs(al), play_clip(clip, VirtualClock()).events)
+    assert res.tsa_ms < 20.0
+    back = SegmentGestures((Gesture("tilt", (GesturePhase("stroke", ({"HeadPitch": 0.2},)),), "plant"),))
+    assert [s.kind for s in anchor_specs(align(back, clip))] == ["stroke", "segment_end"]
