@@ -153,6 +153,7 @@ class SyncMonitor:
         self._next_id = 0
         self._resting = False
         self._withheld: set[str] = set()
+        self._rate_memo: tuple[tuple[int, float | None], tuple[float, float]] | None = None
         self._anchor_words = {a.word for a in aligned.anchors if a.kind == "stroke"}
         self._plan_words = {w.index: w.start for w in aligned.clip.words}
         self._plan_end = aligned.clip.duration
@@ -337,6 +338,15 @@ class SyncMonitor:
         a change of speaking rate and extrapolated over the rest of the segment. The offset is the
         median over the last few words, for the same reason.
         """
+        # it changes only when a word is heard, but tick() asks for it every motion cycle
+        key = (len(self.words_seen), self.speech_start)
+        if self._rate_memo is not None and self._rate_memo[0] == key:
+            return self._rate_memo[1]
+        ab = self._fit_rate()
+        self._rate_memo = (key, ab)
+        return ab
+
+    def _fit_rate(self) -> tuple[float, float]:
         seen = sorted((self._plan_words[i], t) for i, t in self.words_seen.items() if i in self._plan_words)
         if not seen:
             return 1.0, self.speech_start or 0.0
