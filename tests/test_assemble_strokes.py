@@ -46,6 +46,12 @@ def test_a_held_apex_is_stroked_where_the_arm_first_arrives(clip, rest) -> None:
     g = sg.gestures[0]
     prep = g.phase("preparation")
     assert prep is not None and all(abs(p["RShoulderPitch"] - 0.3) > 0.05 for p in prep.poses)
+    # the key that keeps the apex is its hold; the retraction's time is left for moving back
+    hold = g.phase("hold")
+    assert hold is not None and [round(p["RShoulderPitch"], 3) for p in hold.poses] == [0.295]
+    assert g.phase("retraction") is None or all(
+        abs(p["RShoulderPitch"] - 0.3) > 0.05 for p in g.phase("retraction").poses
+    )
     al = align(sg, clip)
     err = _tsa_ms(al, clip)
     # the arrival is the stroke: it lands on the word, it does not arrive early and wait

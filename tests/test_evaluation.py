@@ -330,3 +330,18 @@ def test_an_llm_planner_plugs_in(monkeypatch, tmp_path: Path) -> None:
         assert by["Full"]["tsa_ms"] < 20.0 and by["Full"]["infeasible"] == 0
     finally:
         server.close()
+
+
+@pytest.mark.slow
+def test_worker_processes_write_the_same_matrix(tmp_path: Path) -> None:
+    utts = select(load_corpus(), "neutral-01,surprised-02,angry-03")
+    res = harness.run(utts, parse_configurations("Full,NoSync"), tmp_path, jobs=2)
+    assert res.jobs == 2 and res.performed == 6
+    assert [(r["utterance"], r["configuration"]) for r in res.records] == [
+        (u.id, c) for u in utts for c in ("NoSync", "Full")
+    ]
+    for r in res.records:
+        assert (tmp_path / "turns" / r["utterance"] / r["configuration"] / "eval.json").is_file()
+        assert r["metrics"]["infeasible"] == 0
+    assert all(r["metrics"]["tsa_ms"] < 20.0 for r in res.records if r["configuration"] == "Full")
+    assert harness.run(utts, parse_configurations("Full,NoSync"), tmp_path, jobs=2).performed == 0

@@ -148,20 +148,14 @@ class Evaluator:
         r = TurnRunner(cfg, clock=clock, robot=robot, tts=sh["tts"], llm=sh[llm_key])
         # one retrieval model for every configuration (TurnRunner would build its own)
         r.planner = make_planner(cfg, sh[llm_key], retriever=sh["retriever"], cancel=r.cancel)
-        if not self._runners:
-            self._warm_up(r)
         self._runners[configuration.name] = r
+        if not configuration.uses_llm(self.planner):
+            # one unrecorded turn first, so that no measured latency is a model loading or code
+            # compiling (the retrieval encoder, espeak-ng, the verifier's compiled checks); an LLM
+            # planner is not warmed: its first call would cost as much as a turn
+            self.perform(_WARM_UP, configuration)
+            self.performed -= 1
         return r
-
-    @staticmethod
-    def _warm_up(runner: Any) -> None:
-        """Load the models before the first measured turn, so its latencies are not a model's loading
-        time: the retrieval encoder and its index, and the speech engine."""
-        from resinhr.speech import prosody_for
-
-        runner.planner.retriever.retrieve("hello there", "NEUTRAL", 0.0, 0.0, 1)
-        if getattr(runner.tts, "can_synthesize", False):
-            runner.tts.synthesize("Hello.", prosody_for("NEUTRAL", 0.0, 0.0))
 
     def perform(self, utterance: Utterance, configuration: Configuration) -> tuple[Any, dict[str, Any]]:
         """One turn: (the TurnResult, its measures)."""
@@ -222,6 +216,15 @@ class Evaluator:
         os.replace(tmp, folder / EVAL_FILE)  # written last: a folder without it is not a finished turn
         return record
 
+
+_WARM_UP = Utterance(
+    id="warm-up",
+    user_prompt="Hello.",
+    emotion="NEUTRAL",
+    valence=0.0,
+    arousal=0.0,
+    reply=({"text": "Hello, nice to see you again.", "emotion": "HAPPY", "valence": 5.0, "arousal": 3.0},),  # type: ignore[arg-type]
+)
 
 _EVALUATORS: dict[tuple[str, str | None], Evaluator] = {}
 

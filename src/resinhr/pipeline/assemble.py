@@ -111,8 +111,15 @@ def gestures_from_timeline(
         if k > 0:
             phases.append(GesturePhase("preparation", tuple(pose[:k])))
         phases.append(GesturePhase("stroke", (pose[k],)))
-        if k + 1 < len(g):
-            phases.append(GesturePhase("retraction", tuple(pose[k + 1 :])))
+        # keys that keep the apex are its hold (timed with the anchor word), not the retraction's
+        # first steps (which would leave the retraction less time to move)
+        h = k + 1
+        while h < len(g) and np.abs(samp.q[g[h]] - samp.q[stroke]).max() <= APEX_TOLERANCE:
+            h += 1
+        if h > k + 1:
+            phases.append(GesturePhase("hold", tuple(pose[k + 1 : h])))
+        if h < len(g):
+            phases.append(GesturePhase("retraction", tuple(pose[h:])))
         gestures.append(Gesture(f"g{len(gestures)}", tuple(phases), word))
         stroke_times.append(float(times[stroke]))
     if not gestures:
