@@ -75,8 +75,19 @@ def _eval(
         paths = write_outputs(result)
         bar.update(task, label="done")
     summary_table(paths["results.json"], Console(highlight=False))
+    if planner != "composer":
+        llm_planned = {c.name for c in confs if c.uses_llm(planner)}
+        segs = [s for r in result.records if r["configuration"] in llm_planned for s in r["metrics"]["segments"]]
+        fell = sum(1 for s in segs if not s["gesture_source"].startswith("llm"))
+        if fell:
+            typer.echo(
+                f"note: {fell} of {len(segs)} segments of the LLM-planned configurations were planned by the "
+                "offline composer (the LLM failed or its attempts ran out; see 'gesture sources' in the report)",
+                err=True,
+            )
+    n = result.performed
     typer.echo(
-        f"{result.performed} turns performed, {result.cached} cached, {result.wall_s:.1f} s; "
+        f"{n} turn{'' if n == 1 else 's'} performed, {result.cached} cached, {result.wall_s:.1f} s; "
         f"report: {paths['report.md']} and {paths['report.html']}"
     )
 

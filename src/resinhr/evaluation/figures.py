@@ -114,6 +114,7 @@ def tsa_distribution(
     ax.set_xticks(pos, [labels.get(c, c) for c in configurations])
     ax.set_ylabel("TSA per turn (ms)")
     ax.set_yscale("symlog", linthresh=10)
+    ax.set_ylim(bottom=0)
     ax.set_title("TSA per turn and configuration (lower is better)")
     ax.grid(axis="y", alpha=0.3)
     return _png(fig)

@@ -85,9 +85,10 @@ def turn_dir(out: Path, utterance_id: str, configuration: str) -> Path:
 
 
 class _SameSpeech:
-    """The TTS with each (text, voice) synthesized once per process: espeak-ng's timings of one text
+    """The TTS, returning one clip per (text, voice) in a process: espeak-ng's timings of one text
     vary by a few per cent between calls, and the configurations of an utterance should be compared
-    on the same speech (the NoEmotion voice differs, so it has clips of its own)."""
+    on the same speech (the NoEmotion voice differs, so it has clips of its own). Every call still
+    synthesizes, so the pipeline's speech latency is the engine's, not a lookup's."""
 
     def __init__(self, tts: Any) -> None:
         self._tts = tts
@@ -100,12 +101,10 @@ class _SameSpeech:
         if marks:
             return self._tts.synthesize(text, voice, marks)
         key = (text, json.dumps(voice.to_dict() if voice is not None else None, sort_keys=True))
-        clip = self._clips.get(key)
-        if clip is None:
-            if len(self._clips) > 2048:
-                self._clips.clear()
-            clip = self._clips[key] = self._tts.synthesize(text, voice)
-        return clip
+        fresh = self._tts.synthesize(text, voice)
+        if len(self._clips) > 2048:
+            self._clips.clear()
+        return self._clips.setdefault(key, fresh)
 
 
 class Evaluator:

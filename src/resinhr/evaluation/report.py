@@ -348,9 +348,11 @@ def blocks(run: EvalRun, summary: dict[str, Any], meta: dict[str, Any]) -> list[
         "they are, and TSA measures how far each executed stroke lands from the onset of its own anchor word and "
         "how far the motion's end is from the speech's end. NoSync and Full plan the same gestures (same planner, "
         "same speech, same start pose), so their TSA difference is exactly what alignment contributes. Choosing "
-        "the nearest word is generous to unsynchronized motion (an offset can never exceed about half the gap to "
-        "the next word), so the strokes' TSA of those configurations is a lower bound of their true misalignment; "
-        "the end offset has no such bound.",
+        "the nearest word is generous to unsynchronized motion (apart from the planner's duration error and the "
+        "speaking-order rule, a stroke's offset cannot exceed half the gap to the neighbouring word), so the "
+        "strokes' TSA of those configurations is a lower bound of their true misalignment; the end offset has no "
+        "such bound. Every configuration of an utterance speaks the same synthesized clip (NoEmotion's neutral "
+        "voice has its own), and every turn starts from StandInit.",
     ))  # fmt: skip
     # jerk
     jt = tests.get("jerk", {})
@@ -405,14 +407,14 @@ def blocks(run: EvalRun, summary: dict[str, Any], meta: dict[str, Any]) -> list[
         ))  # fmt: skip
     # latency per stage
     rows = []
-    for c in confs:
-        lat = per[c]["latency_ms"]
-        for k in (*(f"segment.{s}" for s in SEGMENT_STAGES), *(f"turn.{s}" for s in TURN_STAGES)):
-            s = lat[k]
-            if s["n"]:
-                rows.append([_label(c), k, _f(s["median"], 2), _f(s["p95"], 2), _f(s["max"], 2)])
-    b.append(("h2", "Latency per stage (ms, wall clock)"))
-    b.append(("table", ["Model", "stage", "p50", "p95", "max"], rows))
+    for k in (*(f"segment.{s}" for s in SEGMENT_STAGES), *(f"turn.{s}" for s in TURN_STAGES)):
+        cells = []
+        for c in confs:
+            s = per[c]["latency_ms"][k]
+            cells.append(f"{_f(s['median'], 1)} / {_f(s['p95'], 1)} / {_f(s['max'], 1)}" if s["n"] else "–")
+        rows.append([k, *cells])
+    b.append(("h2", "Latency per stage (ms, wall clock: p50 / p95 / max)"))
+    b.append(("table", ["stage", *[_label(c) for c in confs]], rows))
     b.append((
         "p",
         "segment.*: per segment (speech synthesis, gesture planning, alignment, and motion = planning + alignment); "
@@ -512,21 +514,21 @@ def smoothness_reading(summary: dict[str, Any]) -> list[str]:
         )
     ne = per.get("NoEmotion")
     if ne is not None:
-        lower, higher = [], []
+        groups: dict[str, list[str]] = {"smoother": [], "about as smooth": [], "less smooth": []}
         for e in EMOTIONS:
             a, b = per[REFERENCE]["per_emotion"][e]["jerk"]["mean"], ne["per_emotion"][e]["jerk"]["mean"]
             if a is None or b is None:
                 continue
-            (lower if a < b else higher).append(f"{e.title()} {a:.0f} vs {b:.0f}")
-        if lower or higher:
+            kind = "smoother" if a < 0.95 * b else ("less smooth" if a > 1.05 * b else "about as smooth")
+            groups[kind].append(f"{e.title()} {a:.0f} vs {b:.0f}")
+        said = [f"{k} for {', '.join(v)}" for k, v in groups.items() if v]
+        if said:
             out.append(
-                "Emotion: against NoEmotion, ReSIn-HR is smoother for "
-                + (", ".join(lower) if lower else "no emotion")
-                + " and less smooth for "
-                + (", ".join(higher) if higher else "none")
-                + " (ReSIn-HR vs NoEmotion, rad/s³): the modulation scales amplitude and speed with arousal, down "
-                "for low-arousal emotions and up for aroused ones, and the emotional voice changes the speech rate "
-                "the gestures are fitted to."
+                "Emotion: against NoEmotion, ReSIn-HR is "
+                + "; ".join(said)
+                + " (ReSIn-HR vs NoEmotion, rad/s³, within 5 % counts as about as smooth): the modulation scales "
+                "amplitude and speed with arousal, down for low-arousal emotions and up for aroused ones, and the "
+                "emotional voice changes the speech rate the gestures are fitted to."
             )
     return out
 
