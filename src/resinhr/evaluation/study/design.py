@@ -18,10 +18,11 @@ from __future__ import annotations
 import random
 from dataclasses import dataclass
 
+from resinhr.evaluation.configs import CONFIGURATIONS as _EVALUATED
 from resinhr.evaluation.study.errors import StudyError
 
-# the paper's six models, in the order of its tables; "Full" is ReSIn-HR itself
-CONFIGURATIONS: tuple[str, ...] = ("PreDefined", "Speech-Only", "Text-Only", "NoSync", "NoEmotion", "Full")
+# the paper's six models, in the order of its tables (the evaluation defines them); "Full" is ReSIn-HR itself
+CONFIGURATIONS: tuple[str, ...] = tuple(_EVALUATED)
 # how the paper's tables name them
 DISPLAY_NAMES: dict[str, str] = {
     "PreDefined": "PreDefined",
