@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -33,15 +33,16 @@ def chromium_available() -> bool:
 
 
 @contextmanager
-def chromium_page(viewport: tuple[int, int] = (1280, 900)) -> Iterator[Any]:
-    """A fresh page in a fresh headless Chromium with an empty profile; closed on exit."""
+def chromium_page(viewport: tuple[int, int] = (1280, 900), extra_args: Sequence[str] = ()) -> Iterator[Any]:
+    """A fresh page in a fresh headless Chromium with an empty profile; closed on exit. ``extra_args``
+    are added to Chromium's command line (e.g. a fake microphone)."""
     from playwright.sync_api import sync_playwright
 
     with tempfile.TemporaryDirectory(prefix="resinhr-chromium-") as profile, sync_playwright() as p:
         context = p.chromium.launch_persistent_context(
             profile,
             executable_path=CHROMIUM,
-            args=CHROMIUM_ARGS,
+            args=[*CHROMIUM_ARGS, *extra_args],
             headless=True,
             viewport={"width": viewport[0], "height": viewport[1]},
         )

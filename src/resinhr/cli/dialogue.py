@@ -36,28 +36,9 @@ def _config(config: Path | None, llm: str | None) -> ResinConfig:
 
 def text_turn(text: str, config: ResinConfig) -> UserTurn:
     """A UserTurn for typed text: emotion, valence and arousal from the words alone."""
-    from resinhr.perception.fusion import fuse
-    from resinhr.perception.text_affect import analyze_text
+    from resinhr.pipeline.session import text_turn as typed
 
-    if not text.strip():
-        raise ResinError("the user's text is empty", 'give what the person said, e.g. resinhr reply "hello"')
-    fused = fuse(None, analyze_text(text, config.perception.fusion), config.perception.fusion)
-    return UserTurn(
-        transcript=" ".join(text.split()),
-        words=(),
-        language="en",
-        emotion=TurnEmotion(fused.emotion.value),
-        emotion_confidence=float(fused.confidence),
-        valence=float(fused.valence),
-        arousal=float(fused.arousal),
-        duration=0.0,
-        speech_start=0.0,
-        speech_end=0.0,
-        audio_duration=0.0,
-        prosody=None,
-        backend="text",
-        evidence=fused.evidence,
-    )
+    return typed(text, config, 'give what the person said, e.g. resinhr reply "hello"')
 
 
 def _load_session(path: Path | None) -> Any:

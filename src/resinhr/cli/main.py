@@ -24,9 +24,9 @@ err_console = Console(stderr=True, highlight=False)
 
 
 def _register_all() -> None:
-    from resinhr.cli import check, config_cmd, demo, dialogue, library, perception, pipeline, speech, timing
+    from resinhr.cli import check, config_cmd, demo, dialogue, library, perception, pipeline, serve, speech, timing
 
-    for module in (check, config_cmd, demo, library, perception, speech, timing, dialogue, pipeline):
+    for module in (check, config_cmd, demo, library, perception, speech, timing, dialogue, pipeline, serve):
         module.register(app)
 
 

@@ -32,40 +32,22 @@ ClockOpt = Annotated[
 
 
 def _config(config: Path | None, llm: str | None, robot: str | None, nao_ip: str | None) -> ResinConfig:
-    over: dict[str, Any] = {}
-    if llm:
-        over["llm"] = {"backend": llm}
-    if robot or nao_ip:
-        r: dict[str, Any] = {}
-        if robot:
-            r["backend"] = robot
-        if nao_ip:
-            if ":" in nao_ip and not nao_ip.startswith("tcp://"):
-                host, port = nao_ip.rsplit(":", 1)
-            else:
-                host, port = nao_ip.removeprefix("tcp://"), "9559"
-            r["naoqi_url"] = f"tcp://{host}:{port}"
-            r.setdefault("backend", "naoqi")
-        over["robot"] = r
-    return load_config(config, overrides=over or None)
+    from resinhr.pipeline.session import turn_config
+
+    return turn_config(config, llm, robot, nao_ip)
 
 
 def _runner(cfg: ResinConfig, clock: str, console: Console | None) -> Any:
-    from resinhr.core.clock import RealClock, VirtualClock
-    from resinhr.pipeline import TurnRunner
+    from resinhr.pipeline.session import make_runner
 
-    if clock not in ("real", "virtual"):
-        raise ResinError(f"--clock {clock!r} is unknown", "use real or virtual")
-    if clock == "virtual" and cfg.robot.backend != "sim":
-        raise ResinError("a virtual clock only drives the simulator", "drop --clock virtual with --robot naoqi")
     progress = (lambda msg: console.print(f"[dim]… {msg}[/]")) if console is not None else None
-    return TurnRunner(cfg, clock=VirtualClock() if clock == "virtual" else RealClock(), progress=progress)
+    return make_runner(cfg, clock, progress=progress)
 
 
 def trace_store(cfg: ResinConfig) -> Any:
-    from resinhr.pipeline import TraceStore
+    from resinhr.pipeline.session import trace_store as store
 
-    return TraceStore(cfg.pipeline.trace_path)
+    return store(cfg)
 
 
 def emotion_for(valence: float, arousal: float) -> str:
@@ -78,7 +60,7 @@ def emotion_for(valence: float, arousal: float) -> str:
 
 def perform_turn(runner: Any, cfg: ResinConfig, action: Any, out: Path) -> Any:
     """Run ``action(runner)`` with Ctrl-C stopping the robot smoothly; write files and the trace."""
-    from resinhr.pipeline import write_turn
+    from resinhr.pipeline.session import save_turn
 
     previous = signal.getsignal(signal.SIGINT)
 
@@ -95,13 +77,7 @@ def perform_turn(runner: Any, cfg: ResinConfig, action: Any, out: Path) -> Any:
     finally:
         if previous is not None:
             signal.signal(signal.SIGINT, previous)
-    write_turn(result, out, cfg.robot.naoqi_url)
-    if cfg.pipeline.trace:
-        store = trace_store(cfg)
-        try:
-            store.record(result)
-        finally:
-            store.close()
+    save_turn(result, cfg, out)
     return result
 
 

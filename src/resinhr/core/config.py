@@ -345,6 +345,18 @@ class PipelineConfig(_Section):
     )
 
 
+class StudioConfig(_Section):
+    """The web studio (``resinhr serve``)."""
+
+    host: str = Field("127.0.0.1", min_length=1, description="address to listen on (loopback: this machine only)")
+    port: int = Field(8765, ge=0, le=65535, description="TCP port (0: any free one)")
+    turns_dir: str = Field("out/studio", min_length=1, description="folder the studio writes turn folders into")
+    max_upload_mb: float = Field(20.0, gt=0.0, le=1024.0, description="largest audio upload, MB (10^6 bytes)")
+    sim_clock: Literal["virtual", "real"] = Field(
+        "virtual", description="clock of the simulated robot: virtual (a turn takes its planning time) or real"
+    )
+
+
 class ResinConfig(_Section):
     robot: RobotConfig = RobotConfig()
     verifier: VerifierConfig = VerifierConfig()
@@ -354,6 +366,7 @@ class ResinConfig(_Section):
     dialogue: DialogueConfig = DialogueConfig()
     timing: TimingConfig = TimingConfig()
     pipeline: PipelineConfig = PipelineConfig()
+    studio: StudioConfig = StudioConfig()
 
 
 def default_config_path() -> Path:

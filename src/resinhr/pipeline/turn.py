@@ -40,6 +40,7 @@ from resinhr.core.turn import UserTurn
 from resinhr.motion.timeline import Timeline, Trajectory
 from resinhr.motion.verifier import VerifyContext
 from resinhr.pipeline.assemble import concat_clips, concat_timelines, gestures_from_timeline, turn_aligned
+from resinhr.pipeline.stages import StageEvent, StageState
 from resinhr.timing.align import AlignedSegment, ScheduledKey, align
 from resinhr.timing.metrics import anchor_specs, jerk, tsa
 from resinhr.timing.plan import SegmentGestures
@@ -167,6 +168,28 @@ class TurnResult:
         }
 
 
+def with_emotion(turn: UserTurn, emotion: str | None) -> UserTurn:
+    """``turn`` with ``emotion`` in place of the perceived one (valence and arousal: its defaults).
+
+    None keeps the turn as perceived. The replaced values are kept in the turn's evidence.
+    """
+    import dataclasses
+
+    from resinhr.core.emotion import Emotion
+    from resinhr.speech.prosody import DEFAULT_AFFECT
+
+    if emotion is None:
+        return turn
+    try:
+        emo = Emotion.parse(emotion)
+    except ValueError as e:
+        raise ResinError(str(e), "choose one of the listed emotions") from None
+    v, a = DEFAULT_AFFECT[emo]
+    evidence = {**(turn.evidence or {}), "overridden": {"emotion": turn.emotion.value, "valence": turn.valence,
+                                                         "arousal": turn.arousal}}  # fmt: skip
+    return dataclasses.replace(turn, emotion=emo, emotion_confidence=1.0, valence=v, arousal=a, evidence=evidence)
+
+
 def _still(clip: SpeechClip, pose: Mapping[str, float], joints: tuple[str, ...], ctx: VerifyContext) -> AlignedSegment:
     """A segment spoken without a gesture: the joints hold their pose for the speech."""
     d = max(round(clip.duration, 4), 0.02)
@@ -192,6 +215,7 @@ class TurnRunner:
         trace: Any = None,
         on_event: Callable[[Any], None] | None = None,
         progress: Callable[[str], None] | None = None,
+        on_stage: Callable[[StageEvent], None] | None = None,
     ) -> None:
         from resinhr.dialogue.gestures import make_planner
         from resinhr.dialogue.llm import CancelToken, make_llm
@@ -213,6 +237,7 @@ class TurnRunner:
         self.trace = trace
         self.extra_on_event = on_event
         self.progress = progress or (lambda _msg: None)
+        self.on_stage = on_stage
         self._stopped = threading.Event()
         self._performing = threading.Event()
         self._connected = False
@@ -225,6 +250,43 @@ class TurnRunner:
         self.cancel.cancel()
         if self._performing.is_set():
             self.robot.stop()
+
+    def _stage(
+        self,
+        stage: str,
+        state: StageState,
+        segment: int | None = None,
+        message: str = "",
+        ms: float | None = None,
+        **detail: Any,
+    ) -> None:
+        if self.on_stage is not None:
+            self.on_stage(StageEvent(stage, state, segment, message, ms, detail))
+
+    def _reply_known(self, reply: Any, ms: float | None = None) -> None:
+        n = len(reply.segments)
+        src = "the given line" if reply.source == "given" else "the LLM"
+        self._stage("reply", "done", None, f"{n} phrase{'' if n == 1 else 's'} from {src}", ms,
+                    text=reply.text, source=reply.source, segments=[s.text for s in reply.segments])  # fmt: skip
+
+    def _segment_ready(self, ps: Any, sr: SegmentResult) -> None:
+        g, clip = sr.gesture, sr.clip
+        i = sr.index
+        self._stage("plan", "done", i, f"gesture from {g.source}", sr.latencies_ms["gesture_ms"],
+                    text=sr.text, emotion=sr.emotion, source=g.source, modes=list(g.modes))  # fmt: skip
+        self._stage("speech", "done", i, f"{clip.duration:.2f} s of speech ({clip.source})",
+                    sr.latencies_ms["speech_ms"], duration=round(clip.duration, 4), source=clip.source,
+                    words=len(clip.words))  # fmt: skip
+        self._stage("align", "done", i, sr.align_note, sr.latencies_ms["align_ms"], beta=round(sr.aligned.beta, 4))
+
+    def _finished(self, result: TurnResult) -> TurnResult:
+        m = result.metrics
+        tsa_ms = m.get("tsa_ms")
+        tsa_text = "" if tsa_ms is None else f", TSA {tsa_ms:.1f} ms"
+        self._stage("result", "done", None, f"{result.status}: {result.clip.duration:.2f} s{tsa_text}",
+                    result.latencies_ms.get("total_ms"), id=result.id, status=result.status, tsa_ms=tsa_ms,
+                    duration=round(result.clip.duration, 4))  # fmt: skip
+        return result
 
     def _ensure_robot(self) -> None:
         if self._connected:
@@ -248,18 +310,34 @@ class TurnRunner:
         inputs = {"text": text, "emotion": emotion, "valence": valence, "arousal": arousal}
         return self.run(None, reply, "say", inputs, lat, t0)
 
-    def respond(self, audio: str | Path, say: str | None = None) -> TurnResult:
-        """A whole turn from a recording: perceive, reply, plan, align, perform."""
+    def respond(self, audio: str | Path, say: str | None = None, emotion: str | None = None) -> TurnResult:
+        """A whole turn from a recording: perceive, reply, plan, align, perform. ``emotion`` overrides
+        the perceived one (with that emotion's default valence and arousal)."""
         from resinhr.perception import perceive_file
 
         t0 = time.perf_counter()
+        self._stage("perception", "started", message="hearing the recording")
         turn = perceive_file(audio, self.config.perception)
         lat = {"perception_ms": (time.perf_counter() - t0) * 1000}
-        return self._reply_and_run(turn, say, "respond", {"audio": str(audio), "say": say}, lat, t0)
+        turn = with_emotion(turn, emotion)
+        self._stage("perception", "done", None, f"“{turn.transcript}” — {turn.emotion.value}", lat["perception_ms"],
+                    transcript=turn.transcript, emotion=turn.emotion.value, valence=round(turn.valence, 3),
+                    arousal=round(turn.arousal, 3))  # fmt: skip
+        inputs = {"audio": str(audio), "say": say}
+        if emotion is not None:
+            inputs["emotion"] = emotion
+        return self._reply_and_run(turn, say, "respond", inputs, lat, t0)
 
-    def respond_turn(self, turn: UserTurn, say: str | None = None, kind: str = "text") -> TurnResult:
+    def respond_turn(
+        self, turn: UserTurn, say: str | None = None, kind: str = "text", emotion: str | None = None
+    ) -> TurnResult:
+        """A whole turn from an already perceived (or typed) UserTurn; ``emotion`` overrides its emotion."""
         t0 = time.perf_counter()
-        return self._reply_and_run(turn, say, kind, {"transcript": turn.transcript, "say": say}, {}, t0)
+        turn = with_emotion(turn, emotion)
+        inputs: dict[str, Any] = {"transcript": turn.transcript, "say": say}
+        if emotion is not None:
+            inputs["emotion"] = emotion
+        return self._reply_and_run(turn, say, kind, inputs, {}, t0)
 
     def _reply_and_run(
         self, turn: UserTurn, say: str | None, kind: str, inputs: dict[str, Any], lat: dict[str, float], t0: float
@@ -304,12 +382,17 @@ class TurnRunner:
         self.planner.cancel = self.cancel
         turn_id = time.strftime("%Y%m%d-%H%M%S") + "-" + uuid.uuid4().hex[:6]
         created = time.time()
+        if reply is not None:
+            self._reply_known(reply, latencies.get("reply_ms"))
+        else:
+            self._stage("reply", "started", message=f"the LLM ({cfg.llm.backend}) writes the reply")
         self._ensure_robot()
         start_pose = self.robot.angles()
         if cfg.pipeline.overlap:
-            return self._run_overlapped(
-                user_turn, reply, kind, inputs, latencies, t_start, turn_id, created, start_pose
+            return self._finished(
+                self._run_overlapped(user_turn, reply, kind, inputs, latencies, t_start, turn_id, created, start_pose)
             )
+        known = reply is not None
         clips: dict[int, Future[tuple[SpeechClip, float]]] = {}
         pool = ThreadPoolExecutor(1, thread_name_prefix="resinhr-tts")
         try:
@@ -331,6 +414,8 @@ class TurnRunner:
             )
             latencies["dialogue_ms"] = (time.perf_counter() - t) * 1000
             reply = plan.reply
+            if not known:
+                self._reply_known(reply, latencies["dialogue_ms"])
             if any(c.latency_s for c in reply.calls):
                 latencies["reply_llm_ms"] = sum(c.latency_s for c in reply.calls) * 1000
             for seg in reply.segments:
@@ -345,6 +430,7 @@ class TurnRunner:
             for ps in plan.segments:
                 clip, synth_ms = clips[ps.segment.index].result()
                 sr = self._prepare(ps, clip, synth_ms, pose, offset)
+                self._segment_ready(ps, sr)
                 segments.append(sr)
                 t_align += sr.latencies_ms["align_ms"]
                 pose = {**pose, **sr.aligned.timeline.final_pose(pose)}
@@ -363,7 +449,10 @@ class TurnRunner:
         if self._stopped.is_set():
             raise TurnInterruptedError("the turn was stopped while planning", "nothing was said or moved")
         self.progress("performing")
+        self._stage("perform", "started", message=f"speech and motion on the {self.robot.name} robot")
         perf, monitor, decisions, response_wall, gate_checks = self._perform(timeline, clip, whole, t_start)
+        self._stage("perform", "done", None, perf["result"].stop_reason, perf["wall_ms"],
+                    stop_reason=perf["result"].stop_reason)  # fmt: skip
         latencies["plan_ready_to_start_ms"] = perf["ready_to_start_ms"]
         latencies["response_ms"] = response_wall
         latencies["perform_wall_ms"] = perf["wall_ms"]
@@ -382,7 +471,7 @@ class TurnRunner:
              for ev in monitor.trace],
             gate_checks, inputs,
         )  # fmt: skip
-        return out
+        return self._finished(out)
 
     def _run_overlapped(
         self,
@@ -414,13 +503,18 @@ class TurnRunner:
             async def go() -> None:
                 pose = dict(start_pose)
                 t0 = time.perf_counter()
+                announced = reply is not None
                 async for ps in plan_turn(
                     user_turn, None, cfg, reply=reply, planner=self.planner,
                     durations=lambda s: float(self.durations.predict(s.text, s.voice)),
                     previous_pose=start_pose, cancel=self.cancel,
                 ):  # fmt: skip
+                    if not announced:  # the LLM's reply: known with its first phrase
+                        self._reply_known(ps.reply, (time.perf_counter() - t0) * 1000)
+                        announced = True
                     clip, synth_ms = self._clip(ps.segment)
                     sr = self._prepare(ps, clip, synth_ms, pose, 0.0)
+                    self._segment_ready(ps, sr)
                     pose = {**pose, **sr.aligned.timeline.final_pose(pose)}
                     ready.put((ps.reply, sr, ps))
                 planned_at["dialogue_ms"] = (time.perf_counter() - t0) * 1000
@@ -463,9 +557,12 @@ class TurnRunner:
                     sr = self._prepare(ps, sr.clip, sr.latencies_ms["speech_ms"], actual, 0.0)
                     sr.align_note = f"{sr.align_note}; {note}"
                 self.progress(f"performing segment {sr.index}")
+                self._stage("perform", "started", sr.index, f"segment {sr.index} on the {self.robot.name} robot")
                 perf, monitor, decs, response_wall, checks = self._perform(
                     sr.aligned.timeline, sr.clip, sr.aligned, t_start
                 )
+                self._stage("perform", "done", sr.index, perf["result"].stop_reason, perf["wall_ms"],
+                            stop_reason=perf["result"].stop_reason)  # fmt: skip
                 if not perfs:
                     latencies["plan_ready_to_start_ms"] = perf["ready_to_start_ms"]
                     latencies["response_ms"] = response_wall

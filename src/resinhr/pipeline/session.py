@@ -1,0 +1,151 @@
+"""What every front end of a turn shares: the configuration with its per-turn choices, the runner,
+a typed user line, and keeping the turn (its folder and its trace record).
+
+The command line (``resinhr say`` / ``turn`` / ``reply``) and the web studio both build turns from
+these, so a turn run from either is configured, run and recorded the same way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from resinhr.core.clock import RealClock, VirtualClock
+from resinhr.core.config import ResinConfig, load_config
+from resinhr.core.errors import ResinError
+from resinhr.core.turn import UserTurn
+from resinhr.pipeline.stages import StageEvent
+
+DEFAULT_NAOQI_PORT = 9559
+
+
+def naoqi_url(address: str) -> str:
+    """``tcp://HOST:PORT`` from ``HOST``, ``HOST:PORT`` or a ``tcp://`` URL (port 9559 by default)."""
+    a = address.strip()
+    rest = a.removeprefix("tcp://")
+    if not rest or any(c.isspace() for c in rest) or "/" in rest or "@" in rest:
+        raise ResinError(f"{address!r} is not a NAO address", "give the robot's IP, e.g. 192.168.1.12 or 192.168.1.12:9559")
+    host, port = rest, str(DEFAULT_NAOQI_PORT)
+    if rest.startswith("["):  # an IPv6 literal, [::1]:9559
+        end = rest.find("]")
+        if end < 0:
+            raise ResinError(f"{address!r} is not a NAO address", "write an IPv6 address as [::1]:9559")
+        host, tail = rest[: end + 1], rest[end + 1 :]
+        if tail:
+            if not tail.startswith(":"):
+                raise ResinError(f"{address!r} is not a NAO address", "write an IPv6 address as [::1]:9559")
+            port = tail[1:]
+    elif ":" in rest:
+        host, port = rest.rsplit(":", 1)
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ResinError(f"{address!r} is not a NAO address", "the port must be a number in 1–65535, e.g. :9559")
+    return f"tcp://{host}:{int(port)}"
+
+
+def turn_config(
+    path: str | Path | None = None,
+    llm: str | None = None,
+    robot: str | None = None,
+    nao_ip: str | None = None,
+    base: dict[str, Any] | None = None,
+) -> ResinConfig:
+    """The resolved configuration with a turn's choices on top: LLM backend, robot, NAO address."""
+    over: dict[str, Any] = dict(base or {})
+    if llm:
+        over["llm"] = {**over.get("llm", {}), "backend": llm}
+    if robot or nao_ip:
+        r: dict[str, Any] = dict(over.get("robot", {}))
+        if robot:
+            r["backend"] = robot
+        if nao_ip:
+            r["naoqi_url"] = naoqi_url(nao_ip)
+            r.setdefault("backend", "naoqi")
+        over["robot"] = r
+    return load_config(path, overrides=over or None)
+
+
+def make_runner(
+    cfg: ResinConfig,
+    clock: str = "real",
+    *,
+    progress: Callable[[str], None] | None = None,
+    on_stage: Callable[[StageEvent], None] | None = None,
+    llm: Any = None,
+    tts: Any = None,
+    robot: Any = None,
+) -> Any:
+    """A TurnRunner on the configured robot; ``clock`` real, or virtual (the simulator only)."""
+    from resinhr.pipeline.turn import TurnRunner
+
+    if clock not in ("real", "virtual"):
+        raise ResinError(f"--clock {clock!r} is unknown", "use real or virtual")
+    if clock == "virtual" and cfg.robot.backend != "sim":
+        raise ResinError("a virtual clock only drives the simulator", "drop --clock virtual with --robot naoqi")
+    return TurnRunner(
+        cfg,
+        clock=VirtualClock() if clock == "virtual" else RealClock(),
+        robot=robot,
+        tts=tts,
+        llm=llm,
+        progress=progress,
+        on_stage=on_stage,
+    )
+
+
+def text_turn(text: str, config: ResinConfig, hint: str = "give what the person said") -> UserTurn:
+    """A UserTurn for typed text: emotion, valence and arousal from the words alone."""
+    from resinhr.core.emotion import Emotion
+    from resinhr.perception.fusion import fuse
+    from resinhr.perception.text_affect import analyze_text
+
+    if not text.strip():
+        raise ResinError("the user's text is empty", hint)
+    fused = fuse(None, analyze_text(text, config.perception.fusion), config.perception.fusion)
+    return UserTurn(
+        transcript=" ".join(text.split()),
+        words=(),
+        language="en",
+        emotion=Emotion(fused.emotion.value),
+        emotion_confidence=float(fused.confidence),
+        valence=float(fused.valence),
+        arousal=float(fused.arousal),
+        duration=0.0,
+        speech_start=0.0,
+        speech_end=0.0,
+        audio_duration=0.0,
+        prosody=None,
+        backend="text",
+        evidence=fused.evidence,
+    )
+
+
+def trace_store(cfg: ResinConfig) -> Any:
+    from resinhr.pipeline.trace import TraceStore
+
+    return TraceStore(cfg.pipeline.trace_path)
+
+
+def save_turn(
+    result: Any, cfg: ResinConfig, out: Path, on_stage: Callable[[StageEvent], None] | None = None
+) -> dict[str, Path]:
+    """Write the turn folder to ``out`` and record the turn in the trace (unless ``pipeline.trace`` is off)."""
+    import time
+
+    from resinhr.pipeline.files import write_turn
+
+    t = time.perf_counter()
+    paths = write_turn(result, out, cfg.robot.naoqi_url)
+    if on_stage is not None:
+        on_stage(StageEvent("written", "done", None, f"turn folder {out}", (time.perf_counter() - t) * 1000,
+                            {"files": sorted(p.name for p in paths.values())}))  # fmt: skip
+    if cfg.pipeline.trace:
+        t = time.perf_counter()
+        store = trace_store(cfg)
+        try:
+            store.record(result)
+        finally:
+            store.close()
+        if on_stage is not None:
+            on_stage(StageEvent("recorded", "done", None, f"trace {store.path}", (time.perf_counter() - t) * 1000))
+    return paths
