@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +33,7 @@ class ReplayResult:
     duration: float
     words_spoken: list[str]
     start_skew_ms: float | None
+    performance: Any = field(default=None, repr=False, compare=False)  # the robot's PerformanceResult
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -74,12 +75,13 @@ def _voice(record: dict[str, Any]) -> VoiceSettings | None:
 
 
 def replay_turn(
-    turn_dir: Path, robot: Any, on_stage: Callable[[StageEvent], None] | None = None
+    turn_dir: Path, robot: Any, on_stage: Callable[[StageEvent], None] | None = None, tts: Any = None
 ) -> ReplayResult:
     """Verify the turn's motion from the robot's pose and perform it with the reply's speech.
 
     ``robot`` is any ``Robot``; it is connected and woken here and left connected (the caller
-    closes it). Raises ``UnsafeMotionError`` when the gate refuses (nothing was sent).
+    closes it). ``tts`` speaks for a robot without a voice of its own (the simulator); a NAO uses
+    its own. Raises ``UnsafeMotionError`` when the gate refuses (nothing was sent).
     """
     from resinhr.motion.formats import load_motion
     from resinhr.robot.protocol import Utterance
@@ -113,7 +115,7 @@ def replay_turn(
           (time.perf_counter() - t) * 1000, joints=list(timeline.names), duration=round(timeline.duration, 4))  # fmt: skip
     t = time.perf_counter()
     stage("perform", "started", f"speech and motion on the {robot.name} robot")
-    perf = robot.perform(timeline, Utterance(text, voice) if text else None)
+    perf = robot.perform(timeline, Utterance(text, voice, tts) if text else None)
     stage("perform", "done", perf.stop_reason, (time.perf_counter() - t) * 1000, stop_reason=perf.stop_reason)
     skew = perf.start_skew
     return ReplayResult(
@@ -123,4 +125,5 @@ def replay_turn(
         perf.ended_at - perf.started_at,
         list(perf.words_spoken),
         None if skew is None else skew * 1000,
+        perf,
     )
