@@ -39,6 +39,7 @@ def register(app: typer.Typer) -> None:
         cfg = load_config(config, overrides={"studio": studio} if studio else None)
         try:
             from resinhr.web import StudioSettings, serve
+            from resinhr.web.guard import is_loopback
         except ImportError as e:
             raise ModelUnavailableError(
                 f"the web studio needs FastAPI and uvicorn ({e.name} is missing)", "pip install 'resinhr[web]'"
@@ -50,5 +51,8 @@ def register(app: typer.Typer) -> None:
         def ready(url: str) -> None:
             trace = str(cfg.pipeline.trace_path or default_trace_path()) if cfg.pipeline.trace else "off"
             typer.echo(f"resinhr studio on {url}  (turn folders in {settings.turns_dir}/, trace: {trace}; Ctrl-C ends)")
+            if not is_loopback(settings.host):
+                typer.echo(f"warning: listening on {settings.host}: anyone who can reach this machine can run turns "
+                           "and drive a connected robot (the studio has no login)", err=True)  # fmt: skip
 
         serve(settings, on_ready=ready)

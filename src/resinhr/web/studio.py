@@ -328,7 +328,7 @@ class Studio:
 
     def _send(self, job: Job, folder: Path, cfg: ResinConfig) -> dict[str, Any]:
         from resinhr.pipeline.replay import replay_turn
-        from resinhr.robot.naoqi_robot import NaoqiRobot
+        from resinhr.robot import NaoqiRobot
 
         robot = NaoqiRobot.from_config(cfg)
         job.stop = robot.stop

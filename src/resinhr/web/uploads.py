@@ -149,7 +149,7 @@ class UploadStore:
 
 def _check(path: Path, perception: PerceptionConfig, filename: str) -> Any:
     from resinhr.core.errors import AudioInputError
-    from resinhr.perception.audio import load_audio
+    from resinhr.perception import load_audio
 
     try:
         return load_audio(path, perception)
