@@ -400,3 +400,53 @@ def test_no_secret_reaches_a_page_a_response_or_the_log(tmp_path: Path, monkeypa
     assert "openai" in json.dumps(texts[2])
     for text in [*texts, caplog.text]:
         assert secret not in text
+
+
+def test_a_bug_is_a_500_json_error_and_the_next_request_is_served(studio, monkeypatch, caplog) -> None:  # type: ignore[no-untyped-def]
+    client, _ = studio
+    app = client.app
+    plain = TestClient(app, base_url="http://127.0.0.1", raise_server_exceptions=False)
+
+    def broken(*_a: Any, **_k: Any) -> Any:
+        raise RuntimeError("a bug")
+
+    monkeypatch.setattr(app.state.studio, "history", broken)  # type: ignore[attr-defined]
+    r = plain.get("/api/turns")
+    assert r.status_code == 500
+    assert r.json()["error"] == "internal error (RuntimeError)" and "log" in r.json()["hint"]
+    # a bug inside a running turn fails that job, logged with its traceback, and frees the studio
+    monkeypatch.setattr(app.state.studio, "_runner", broken)  # type: ignore[attr-defined]
+    _, _, end = run_job(client, "/api/turns", {"mode": "say", "text": "Hi."})
+    assert end["state"] == "failed" and end["error"]["error"] == "internal error (RuntimeError) while running the turn"
+    assert "RuntimeError: a bug" in caplog.text
+    monkeypatch.undo()
+    _, _, end = run_job(client, "/api/turns", {"mode": "say", "text": "Hi."})
+    assert end["state"] == "done"
+
+
+def test_a_users_line_answered_by_an_llm(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    from dialogue_server import ScriptedLLMServer
+
+    monkeypatch.setenv("DASHSCOPE_API_KEY", "sk-test")
+    server = ScriptedLLMServer()
+    try:
+        segs = [{"text": "That is fantastic news!", "emotion": "HAPPY", "emotion_words": ["fantastic"], "valence": 7,
+                 "arousal": 6}]  # fmt: skip
+        server.reply_script.append({"content": json.dumps({"segments": segs})})
+        server.gesture_script.append({"content": json.dumps({"names": ["HeadPitch", "HeadYaw"], "times": [[0.5, 1.0, 1.5], [0.7, 1.5]],
+                                                             "keys": [[-0.15, 0.05, -0.05], [0.3, 0.0]]})})  # fmt: skip
+        llm = {"base_url": server.base_url, "deadline_s": 5.0}
+        with make_client(tmp_path, llm=llm, dialogue={"duration_tolerance": 1.5}) as client:
+            _, events, end = run_job(client, "/api/turns", {"mode": "text", "text": "I got the job!", "llm": "openai"})
+    finally:
+        server.close()
+    assert end["state"] == "done", end
+    steps = [(e["stage"], e["state"]) for e in events]
+    assert steps[:4] == [("perception", "started"), ("perception", "done"), ("reply", "started"), ("reply", "done")]
+    reply = events[3]
+    assert reply["detail"]["source"] == "llm" and reply["detail"]["segments"] == ["That is fantastic news!"]
+    assert reply["ms"] > 0
+    plan = next(e for e in events if e["stage"] == "plan")
+    assert plan["detail"]["source"] == "llm"
+    assert end["result"]["llm"] == "openai" and end["result"]["reply"] == "That is fantastic news!"
+    assert len(server.requests) == 2

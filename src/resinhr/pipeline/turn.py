@@ -509,8 +509,9 @@ class TurnRunner:
                     durations=lambda s: float(self.durations.predict(s.text, s.voice)),
                     previous_pose=start_pose, cancel=self.cancel,
                 ):  # fmt: skip
-                    if not announced:  # the LLM's reply: known with its first phrase
-                        self._reply_known(ps.reply, (time.perf_counter() - t0) * 1000)
+                    if not announced:  # the LLM's reply: it arrives with its first phrase's gesture
+                        llm_ms = sum(c.latency_s for c in ps.reply.calls) * 1000
+                        self._reply_known(ps.reply, llm_ms or (time.perf_counter() - t0) * 1000)
                         announced = True
                     clip, synth_ms = self._clip(ps.segment)
                     sr = self._prepare(ps, clip, synth_ms, pose, 0.0)
