@@ -58,6 +58,7 @@ def test_stage_events_follow_the_turn(overlap: bool) -> None:
     steps = [(e.stage, e.state, e.segment) for e in seen]
     n = len(result.segments)
     assert n == 2 and steps[0] == ("reply", "done", None) and steps[-1] == ("result", "done", None)
+    assert steps[1:3] == [("connect", "started", None), ("connect", "done", None)]  # a runner's first turn
     for i in range(n):
         mine = [s[:2] for s in steps if s[2] == i]
         assert mine[:3] == [("plan", "done"), ("speech", "done"), ("align", "done")]

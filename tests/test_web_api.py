@@ -77,7 +77,8 @@ def test_say_turn_streams_its_stages_in_order(said) -> None:  # type: ignore[no-
     assert [e["seq"] for e in events] == list(range(len(events)))
     assert [int(e["id"]) for e in events] == [e["seq"] for e in events]
     steps = [(e["stage"], e["state"], e["segment"]) for e in events]
-    assert steps[0] == ("reply", "done", None)
+    # the studio's first turn on this robot connects it first
+    assert steps[:3] == [("reply", "done", None), ("connect", "started", None), ("connect", "done", None)]
     assert events[0]["detail"]["segments"] == ["That is wonderful news!", "I am really proud of you today."]
     assert steps[-3:] == [("result", "done", None), ("written", "done", None), ("recorded", "done", None)]
     for i in (0, 1):
@@ -441,6 +442,7 @@ def test_a_users_line_answered_by_an_llm(tmp_path: Path, monkeypatch) -> None:  
     finally:
         server.close()
     assert end["state"] == "done", end
+    events = [e for e in events if e["stage"] != "connect"]
     steps = [(e["stage"], e["state"]) for e in events]
     assert steps[:4] == [("perception", "started"), ("perception", "done"), ("reply", "started"), ("reply", "done")]
     reply = events[3]

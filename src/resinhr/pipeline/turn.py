@@ -291,10 +291,13 @@ class TurnRunner:
     def _ensure_robot(self) -> None:
         if self._connected:
             return
+        t = time.perf_counter()
+        self._stage("connect", "started", message=f"connecting to the {self.robot.name} robot")
         self.robot.connect()
         if not getattr(self.robot, "awake", False):  # a NAO reports no such flag: stand it up once
             self.robot.wake()
         self._connected = True
+        self._stage("connect", "done", None, f"{self.robot.name} robot ready", (time.perf_counter() - t) * 1000)
 
     # -- entry points -----------------------------------------------------------------------------
 
