@@ -44,6 +44,24 @@ def shot(page, tmp_path: Path, name: str) -> Path:  # type: ignore[no-untyped-de
     return path
 
 
+def watch_the_report(page, url: str, turn_id: str, duration: float) -> None:  # type: ignore[no-untyped-def]
+    """The turn's report.html framed in the studio: play it, and the robot moves on the audio's clock."""
+    page.wait_for_selector("#report:not([hidden])")
+    assert not page.is_visible("#no-report")
+    frame = page.frame(url=f"{url}/turns/{turn_id}/report.html")
+    assert frame is not None
+    frame.wait_for_function("() => window.resinhrReport !== undefined")
+    assert frame.evaluate("window.resinhrReport.frameIndex()") == 0
+    assert frame.evaluate("window.resinhrReport.end") == pytest.approx(duration, abs=0.1)
+    frame.click("#play")
+    frame.wait_for_function("() => document.getElementById('resinhr-audio').currentTime > 0.6", timeout=15_000)
+    state = frame.evaluate("""() => { const r = window.resinhrReport, a = document.getElementById('resinhr-audio');
+        return {t: a.currentTime, clock: r.time(), i: r.frameIndex(), ti: r.frameTime(r.frameIndex())}; }""")
+    assert state["clock"] == pytest.approx(state["t"], abs=1e-9)  # the audio is the clock
+    assert state["i"] > 10 and state["t"] - 0.1 <= state["ti"] <= state["t"] + 1e-6
+    frame.click("#play")  # pause
+
+
 @pytest.fixture(scope="module")
 def server(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
     folder = tmp_path_factory.mktemp("studio-browser")
@@ -89,11 +107,13 @@ def test_type_a_line_run_it_and_open_a_past_turn(server, tmp_path: Path) -> None
         turn_id = page.text_content("#result-title").split("turn ")[1].strip()
         assert turn_id != earlier
         assert LINE in page.text_content("#result-summary")
-        # this turn has no report.html (it is not written here): its speech is offered instead
-        assert page.is_visible("#no-report") and not page.is_visible("#report")
-        duration = page.eval_on_selector("#result-summary audio", "a => new Promise(r => a.duration ? r(a.duration) : a.addEventListener('loadedmetadata', () => r(a.duration)))")
         record = json.loads((folder / "turns" / turn_id / "turn.json").read_text())
-        assert duration == pytest.approx(record["duration"], abs=0.05)
+        if (folder / "turns" / turn_id / "report.html").is_file():
+            watch_the_report(page, url, turn_id, record["duration"])
+        else:  # a turn folder without report.html: its speech is offered instead
+            assert page.is_visible("#no-report") and not page.is_visible("#report")
+            duration = page.eval_on_selector("#result-summary audio", "a => new Promise(r => a.duration ? r(a.duration) : a.addEventListener('loadedmetadata', () => r(a.duration)))")
+            assert duration == pytest.approx(record["duration"], abs=0.05)
         assert page.get_attribute("#download", "href") == f"/api/turns/{turn_id}/download"
         page.wait_for_selector(f"#history-rows tr[data-id='{turn_id}'].current")
         shot(page, tmp_path, "studio-turn")
