@@ -38,6 +38,7 @@ _COMMAND_MODULES = (
     "chat",
     "report",
     "study",
+    "serve",
 )
 
 
