@@ -181,9 +181,9 @@ def test_resume_reuses_cached_turns_and_redoes_changed_ones(tmp_path: Path) -> N
     for u in utts:
         for c in confs:
             folder = tmp_path / "turns" / u.id / c.name
-            assert {"turn.json", "motion.json", "executed.json", "eval.json", "speech.wav"} <= {
-                p.name for p in folder.iterdir()
-            }
+            names = {p.name for p in folder.iterdir()}
+            assert {"turn.json", "motion.json", "executed.json", "eval.json", "speech.wav", "report.html"} <= names
+            assert "figures" not in names  # per-turn paper figures would be most of the run's time
     again = harness.run(utts, confs, tmp_path)
     assert (again.performed, again.cached) == (0, 4) and ev.performed - before == 4
     assert [r["metrics"] for r in again.records] == [r["metrics"] for r in first.records]

@@ -200,7 +200,10 @@ class Evaluator:
         if folder.exists():
             shutil.rmtree(folder)
         result, m = self.perform(utterance, configuration)
-        write_turn(result, folder, cfg.robot.naoqi_url)
+        # each turn keeps its report.html (~25 ms; the study kit's clips come from these folders); the
+        # per-turn paper figures (~0.7 s of matplotlib each) would be most of the run, and the
+        # evaluation's report draws its own
+        write_turn(result, folder, cfg.robot.naoqi_url, figures=False)
         record = {
             "key": key,
             "utterance": utterance.id,
