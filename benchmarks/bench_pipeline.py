@@ -26,6 +26,7 @@ from _common import machine
 from resinhr.cli.speech import write_wav
 from resinhr.core.clock import VirtualClock
 from resinhr.core.config import load_config
+from resinhr.core.errors import ResinError
 from resinhr.pipeline import TurnRunner
 from resinhr.speech import make_tts, prosody_for
 
@@ -83,18 +84,26 @@ def main() -> int:
         clip = make_tts().synthesize(USER, prosody_for("HAPPY"))
         write_wav(wav, clip.pcm, clip.sample_rate)
         say = REPLY if args.llm == "none" else None
-        runner.respond(wav, say)  # the perception models load once
         resp: list[float] = []
         perc: list[float] = []
-        for _ in range(args.runs):
-            r = runner.respond(wav, say)
-            resp.append(r.latencies_ms["response_ms"])
-            perc.append(r.latencies_ms["perception_ms"])
-    print(
-        f"\nrespond ({args.llm}), {clip.duration:.2f} s recording, {args.runs} runs: end of user speech → robot "
-        f"starts speaking and moving p50 {p50(resp):.0f} ms (min {min(resp):.0f}, max {max(resp):.0f}); "
-        f"of which perception p50 {p50(perc):.0f} ms"
-    )
+        failed: list[str] = []
+        for i in range(args.runs + 1):  # the first run loads the perception models and is not counted
+            try:
+                r = runner.respond(wav, say)
+            except ResinError as e:  # a small model's malformed reply is a real outcome: count it
+                failed.append(e.message)
+                continue
+            if i:
+                resp.append(r.latencies_ms["response_ms"])
+                perc.append(r.latencies_ms["perception_ms"])
+    if resp:
+        print(
+            f"\nrespond ({args.llm}), {clip.duration:.2f} s recording, {len(resp)} runs: end of user speech → robot "
+            f"starts speaking and moving p50 {p50(resp):.0f} ms (min {min(resp):.0f}, max {max(resp):.0f}); "
+            f"of which perception p50 {p50(perc):.0f} ms"
+        )
+    for msg in failed:
+        print(f"  a turn failed: {msg}")
     return 0
 
 

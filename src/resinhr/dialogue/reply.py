@@ -174,7 +174,9 @@ def plan_reply(
     if isinstance(llm, NoLLM):
         llm.chat([])  # raises the clear "no LLM configured" error
     messages = reply_messages(user_turn, history, config)
-    schema = reply_schema(config.dialogue.max_segments)
+    d = config.dialogue
+    # a small model's answer must fit max_tokens_reply: three phrases are plenty for it
+    schema = reply_schema(min(d.max_segments, 3) if d.small_prompts(config.llm.backend) else d.max_segments)
     calls: list[LLMCall] = []
     errors: list[str] = []
     for attempt in range(2):

@@ -84,7 +84,9 @@ def reply_schema(max_segments: int = 6) -> dict[str, Any]:
                         # bounded: a grammar-constrained small model can otherwise repeat itself to max_tokens
                         "text": {"type": "string", "minLength": 2, "maxLength": 160},
                         "emotion": {"type": "string", "enum": list(EMOTION_NAMES)},
-                        "emotion_words": {"type": "array", "items": {"type": "string"}, "maxItems": 4},
+                        "emotion_words": {
+                            "type": "array", "items": {"type": "string", "maxLength": 24}, "maxItems": 4
+                        },
                         # the enum too: llama.cpp's grammar ignores minimum/maximum on integers
                         "valence": {"type": "integer", "minimum": -10, "maximum": 10, "enum": _SCALE},
                         "arousal": {"type": "integer", "minimum": -10, "maximum": 10, "enum": _SCALE},
