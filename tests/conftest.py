@@ -21,3 +21,25 @@ def ctx() -> VerifyContext:
 @pytest.fixture(scope="session")
 def standinit(body: NaoBody) -> dict[str, float]:
     return body.posture("StandInit")
+
+
+@pytest.fixture()
+def llm_server():  # type: ignore[no-untyped-def]
+    """A loopback OpenAI-compatible server replaying scripted answers (tests/dialogue_server.py)."""
+    from dialogue_server import ScriptedLLMServer
+
+    s = ScriptedLLMServer()
+    yield s
+    s.close()
+
+
+@pytest.fixture()
+def llm_turn_env(llm_server, monkeypatch, tmp_path):  # type: ignore[no-untyped-def]
+    """``llm_server`` wired in through the environment, as a whole turn reads its configuration."""
+    monkeypatch.setenv("RESINHR_LLM__BASE_URL", llm_server.base_url)
+    monkeypatch.setenv("RESINHR_LLM__DEADLINE_S", "5")
+    monkeypatch.setenv("RESINHR_DIALOGUE__RETRIEVER", "lexical")
+    monkeypatch.setenv("DASHSCOPE_API_KEY", "sk-test")
+    monkeypatch.setenv("RESINHR_DIALOGUE__DURATION_TOLERANCE", "1.5")
+    monkeypatch.setenv("RESINHR_PIPELINE__TRACE_PATH", str(tmp_path / "trace.sqlite"))
+    return llm_server

@@ -11,7 +11,6 @@ import time
 
 import pytest
 
-from dialogue_server import ScriptedLLMServer
 from resinhr.core.config import load_config
 from resinhr.core.errors import LLMCancelledError, LLMResponseError, LLMTimeoutError, LLMUnavailableError
 from resinhr.core.speech import Emotion
@@ -35,10 +34,8 @@ LEGS = {"LKneePitch", "RKneePitch", "LHipPitch", "RHipPitch", "LAnklePitch", "RA
 
 
 @pytest.fixture()
-def server():
-    s = ScriptedLLMServer()
-    yield s
-    s.close()
+def server(llm_server):  # type: ignore[no-untyped-def]
+    return llm_server
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,6 @@ import json
 
 import pytest
 
-from dialogue_server import ScriptedLLMServer
 from resinhr.core.config import load_config
 from resinhr.core.speech import Emotion
 from resinhr.core.turn import Emotion as TurnEmotion
@@ -20,10 +19,8 @@ from resinhr.speech.prosody import prosody_for
 
 
 @pytest.fixture()
-def server():
-    s = ScriptedLLMServer()
-    yield s
-    s.close()
+def server(llm_server):  # type: ignore[no-untyped-def]
+    return llm_server
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dialogue_server import ScriptedLLMServer
 from resinhr.cli.main import main
 from resinhr.cli.speech import write_wav
 from resinhr.speech import make_tts, prosody_for
@@ -41,16 +40,8 @@ MOTION = {"content": json.dumps({"names": ["HeadPitch", "HeadYaw"], "times": [[0
 
 
 @pytest.fixture()
-def server(monkeypatch, tmp_path):  # type: ignore[no-untyped-def]
-    s = ScriptedLLMServer()
-    monkeypatch.setenv("RESINHR_LLM__BASE_URL", s.base_url)
-    monkeypatch.setenv("RESINHR_LLM__DEADLINE_S", "5")
-    monkeypatch.setenv("RESINHR_DIALOGUE__RETRIEVER", "lexical")
-    monkeypatch.setenv("DASHSCOPE_API_KEY", "sk-test")
-    monkeypatch.setenv("RESINHR_DIALOGUE__DURATION_TOLERANCE", "1.5")
-    monkeypatch.setenv("RESINHR_PIPELINE__TRACE_PATH", str(tmp_path / "trace.sqlite"))
-    yield s
-    s.close()
+def server(llm_turn_env):  # type: ignore[no-untyped-def]
+    return llm_turn_env
 
 
 def test_a_recorded_conversation_is_answered_turn_by_turn_with_memory(server, tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]

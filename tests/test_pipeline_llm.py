@@ -7,7 +7,6 @@ import time
 
 import pytest
 
-from dialogue_server import ScriptedLLMServer
 from resinhr.cli.main import main
 from resinhr.cli.speech import write_wav
 from resinhr.pipeline import TraceStore
@@ -15,16 +14,8 @@ from resinhr.speech import make_tts, prosody_for
 
 
 @pytest.fixture()
-def server(monkeypatch, tmp_path):  # type: ignore[no-untyped-def]
-    s = ScriptedLLMServer()
-    monkeypatch.setenv("RESINHR_LLM__BASE_URL", s.base_url)
-    monkeypatch.setenv("RESINHR_LLM__DEADLINE_S", "5")
-    monkeypatch.setenv("RESINHR_DIALOGUE__RETRIEVER", "lexical")
-    monkeypatch.setenv("DASHSCOPE_API_KEY", "sk-test")
-    monkeypatch.setenv("RESINHR_DIALOGUE__DURATION_TOLERANCE", "1.5")
-    monkeypatch.setenv("RESINHR_PIPELINE__TRACE_PATH", str(tmp_path / "trace.sqlite"))
-    yield s
-    s.close()
+def server(llm_turn_env):  # type: ignore[no-untyped-def]
+    return llm_turn_env
 
 
 def test_turn_with_llm_reply_and_gestures(server, tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]

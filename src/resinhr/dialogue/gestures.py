@@ -511,23 +511,11 @@ class GesturePlanner:
                 messages = render("scratch", **pctx, history=seen[:10], revised=self._revised(attempts, pctx["style"]))
             overhead = time.perf_counter() - t0
             schema = self._schema if self.config.dialogue.gesture_format == "json" else None
-            try:
-                result = self.llm.chat(
-                    messages,
-                    schema=schema,
-                    max_tokens=self.config.llm.max_tokens_gesture,
-                    deadline_s=min(self.config.llm.deadline_s, remaining),
-                    cancel=self.cancel,
-                )
-            except LLMCancelledError:
-                raise
-            except LLMError as e:
-                attempt.call = _call_record(self.llm, messages, None, str(e))
-                attempt.overhead_ms = overhead * 1000
+            result = self._ask(attempt, messages, schema, self.config.llm.max_tokens_gesture, remaining, overhead)
+            if result is None:
                 attempts.append(attempt)
                 stop = "the LLM failed"
                 break  # the LLM cannot help now: the composer plans this segment
-            attempt.call = _call_record(self.llm, messages, result, None)
             t1 = time.perf_counter()
             parsed = parse_answer(result.text, ctx)
             attempt.parse_format = parsed.format
@@ -553,6 +541,30 @@ class GesturePlanner:
                 source = {"initial": "llm", "backtrack": "llm+backtrack", "from_scratch": "llm+from_scratch"}[mode]
                 return self._done(segment, base, target_duration, source, attempts, start, t_start)
         return self._fallback(segment, start, ctx, target_duration, attempts, t_start, stop)
+
+    def _ask(
+        self,
+        attempt: GestureAttempt,
+        messages: list[dict[str, str]],
+        schema: dict[str, Any] | None,
+        max_tokens: int,
+        remaining: float,
+        overhead: float,
+    ) -> Any:
+        """One LLM call of an attempt, recorded on it; None when the LLM failed (cancellation raises)."""
+        try:
+            result = self.llm.chat(
+                messages, schema=schema, max_tokens=max_tokens,
+                deadline_s=min(self.config.llm.deadline_s, remaining), cancel=self.cancel,
+            )  # fmt: skip
+        except LLMCancelledError:
+            raise
+        except LLMError as e:
+            attempt.call = _call_record(self.llm, messages, None, str(e))
+            attempt.overhead_ms = overhead * 1000
+            return None
+        attempt.call = _call_record(self.llm, messages, result, None)
+        return result
 
     def _plan_select(
         self, segment: ReplySegment, start: dict[str, float], ctx: VerifyContext, target: float, t_start: float
@@ -589,20 +601,11 @@ class GesturePlanner:
                 target_duration=round(target, 2), problems=problems,
             )  # fmt: skip
             overhead = time.perf_counter() - t0
-            try:
-                result = self.llm.chat(
-                    messages, schema=select_schema(len(hits)), max_tokens=48,
-                    deadline_s=min(self.config.llm.deadline_s, remaining), cancel=self.cancel,
-                )  # fmt: skip
-            except LLMCancelledError:
-                raise
-            except LLMError as e:
-                attempt.call = _call_record(self.llm, messages, None, str(e))
-                attempt.overhead_ms = overhead * 1000
+            result = self._ask(attempt, messages, select_schema(len(hits)), 48, remaining, overhead)
+            if result is None:
                 attempts.append(attempt)
                 stop = "the LLM failed"
                 break
-            attempt.call = _call_record(self.llm, messages, result, None)
             t1 = time.perf_counter()
             attempt.parse_format = "selection"
             try:
