@@ -279,6 +279,9 @@
     else offset = time();
     playing = false;
     updateButton();
+    // the robot shows the paused instant at once, not one animation frame later
+    const i = frameAt(time());
+    if (i !== drawn) draw(i);
   }
   if (audio) {
     audio.addEventListener("ended", function () {
