@@ -159,19 +159,10 @@ def register(app: typer.Typer) -> None:
             turn = text_turn(str(text), cfg)
         _run(turn, cfg, say, out, session, as_json)
 
-    @app.command("reply")
-    def reply_command(
-        text: Annotated[str, typer.Argument(help="what the person said")],
-        out: OutOpt = None,
-        llm: LLMOpt = None,
-        say: SayOpt = None,
-        session: SessionOpt = None,
-        as_json: JsonOpt = False,
-        config: ConfigOpt = None,
-    ) -> None:
-        """Plan the robot's reply and gestures to typed TEXT (the same as `plan TEXT`)."""
-        cfg = _config(config, llm)
-        _run(text_turn(text, cfg), cfg, say, out, session, as_json)
+    # the issue's name for planning typed text: the same command under a second name
+    app.command("reply", help="Plan the robot's reply and gestures to TEXT or AUDIO (the same as `plan`).")(
+        plan_command
+    )
 
     @prompt_app.command("show")
     def prompt_show(

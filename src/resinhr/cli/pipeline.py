@@ -153,6 +153,17 @@ def show_record(rec: dict[str, Any], console: Console) -> None:
     console.print("stages (ms): " + ", ".join(f"{k} {v}" for k, v in rec["latency_ms"].items()))
 
 
+def _run_and_print(cfg: ResinConfig, clock: str, as_json: bool, action: Any, out: Path | None) -> None:
+    """One turn on a new runner (``action(runner)``), its files written, then turn.json or the summary."""
+    console = Console(highlight=False, stderr=as_json, width=150)
+    result = perform_turn(_runner(cfg, clock, console), cfg, action, out or Path("out/turn"))
+    if as_json:
+        typer.echo(json.dumps(result.to_dict(), indent=1, ensure_ascii=False))
+        report_problems(result, console)  # on stderr
+    else:
+        summary(result, console)
+
+
 def register(app: typer.Typer) -> None:
     @app.command("say")
     def say_command(
@@ -175,14 +186,7 @@ def register(app: typer.Typer) -> None:
                 raise ResinError(f"--{name} {v} is outside [-10, 10]", "valence and arousal are on [-10, 10]")
         if emotion is None:
             emotion = emotion_for(valence, arousal) if valence is not None and arousal is not None else "NEUTRAL"
-        console = Console(highlight=False, stderr=as_json, width=150)
-        runner = _runner(cfg, clock, console)
-        result = perform_turn(runner, cfg, lambda r: r.say(text, emotion, valence, arousal), out or Path("out/turn"))
-        if as_json:
-            typer.echo(json.dumps(result.to_dict(), indent=1, ensure_ascii=False))
-            report_problems(result, console)  # on stderr
-        else:
-            summary(result, console)
+        _run_and_print(cfg, clock, as_json, lambda r: r.say(text, emotion, valence, arousal), out)
 
     @app.command("respond")
     def respond_command(
@@ -208,8 +212,6 @@ def register(app: typer.Typer) -> None:
                 'e.g. resinhr respond --audio user.wav, or resinhr respond --text "I passed my exam!"',
             )
         cfg = _config(config, llm, robot, nao_ip)
-        console = Console(highlight=False, stderr=as_json, width=150)
-        runner = _runner(cfg, clock, console)
         if audio is not None:
             action = lambda r: r.respond(audio, say)  # noqa: E731
         else:
@@ -217,12 +219,7 @@ def register(app: typer.Typer) -> None:
 
             turn = text_turn(str(text), cfg)
             action = lambda r: r.respond_turn(turn, say, kind="text")  # noqa: E731
-        result = perform_turn(runner, cfg, action, out or Path("out/turn"))
-        if as_json:
-            typer.echo(json.dumps(result.to_dict(), indent=1, ensure_ascii=False))
-            report_problems(result, console)  # on stderr
-        else:
-            summary(result, console)
+        _run_and_print(cfg, clock, as_json, action, out)
 
     @app.command("history")
     def history_command(
