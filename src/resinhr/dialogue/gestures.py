@@ -88,25 +88,20 @@ class OfflineComposer:
     def __init__(self, composer: MotionComposer) -> None:
         self.composer = composer
 
-    def plan(self, segment: ReplySegment, previous_pose: Mapping[str, float], duration: float) -> Composed:
-        seg = ComposerSegment(
-            segment.text,
-            duration,
-            segment.emotion.value,
-            segment.valence,
-            segment.arousal,
+    @staticmethod
+    def _segment(segment: ReplySegment, previous_pose: Mapping[str, float], duration: float) -> ComposerSegment:
+        return ComposerSegment(
+            segment.text, duration, segment.emotion.value, segment.valence, segment.arousal,
             previous_pose=dict(previous_pose),
-        )
-        c = self.composer.compose(seg)
+        )  # fmt: skip
+
+    def plan(self, segment: ReplySegment, previous_pose: Mapping[str, float], duration: float) -> Composed:
+        c = self.composer.compose(self._segment(segment, previous_pose, duration))
         notes = [f"gestures {', '.join(c.gesture_ids) or '(none)'}", *c.attempts]
         return Composed(c.timeline, notes, list(c.repairs))
 
     def fits(self, segment: ReplySegment, previous_pose: Mapping[str, float], duration: float, gesture_id: str) -> bool:
-        seg = ComposerSegment(
-            segment.text, duration, segment.emotion.value, segment.valence, segment.arousal,
-            previous_pose=dict(previous_pose),
-        )  # fmt: skip
-        return self.composer.fits(gesture_id, seg)
+        return self.composer.fits(gesture_id, self._segment(segment, previous_pose, duration))
 
     def plan_chosen(
         self,
@@ -117,12 +112,8 @@ class OfflineComposer:
         strength: float,
     ) -> Composed:
         """Exactly ``gesture_ids``, in order, timed to ``duration`` and modulated at ``strength``."""
-        seg = ComposerSegment(
-            segment.text, duration, segment.emotion.value, segment.valence, segment.arousal,
-            previous_pose=dict(previous_pose),
-        )  # fmt: skip
         opts = replace(self.composer.options, strength=strength)
-        c = self.composer.compose(seg, gesture_ids=gesture_ids, options=opts)
+        c = self.composer.compose(self._segment(segment, previous_pose, duration), gesture_ids=gesture_ids, options=opts)
         notes = [f"placed {', '.join(c.gesture_ids) or 'none of them'}", *c.attempts]
         return Composed(c.timeline, notes, list(c.repairs), list(c.gesture_ids))
 

@@ -302,8 +302,13 @@ class Composer:
         start pose, compressed no further than the joints' speed and acceleration limits allow."""
         g = self.library.get(gesture_id)
         m = Modulation.for_emotion(segment.valence, segment.arousal, strength)
-        room = segment.duration - self._transition(self._start_pose(segment), m)
-        return room > 0 and room / g.spec.duration >= 1.0 / max(self._max_speed(g, m), 1e-9)
+        return self._compressible(g, m, segment.duration - self._transition(self._start_pose(segment), m))
+
+    def _compressible(self, g: Gesture, m: Modulation, room: float, slow: float = 1.0) -> bool:
+        """Whether ``g`` (modulated by ``m``) can be compressed into ``room`` seconds within its joints'
+        limits (``slow`` < 1: verification asked for slower motion)."""
+        fit = room / g.spec.duration
+        return fit > 0 and fit >= 1.0 / (max(self._max_speed(g, m), 1e-9) * slow)
 
     # -- choosing and placing gestures ------------------------------------------------------------
 
@@ -401,10 +406,9 @@ class Composer:
                 if placed:
                     continue
                 # nothing placed yet: compress the best gesture up to its joint limits to fit
-                fit = (end - cursor) / g.spec.duration
-                if fit <= 0 or fit < 1.0 / (max(self._max_speed(g, m_g), 1e-9) * slow):
+                if not self._compressible(g, m_g, end - cursor, slow):
                     continue
-                c, d = fit, end - cursor
+                c, d = (end - cursor) / g.spec.duration, end - cursor
             s, anchor = cursor, None
             stroke = g.spec.stroke * c
             for w in stressed:
