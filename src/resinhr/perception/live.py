@@ -129,6 +129,41 @@ def _to_mono_float(buf: Any) -> np.ndarray:
     return x.mean(axis=1) if x.ndim == 2 else x.reshape(-1)
 
 
+class MonoStream:
+    """A source of buffers (int16 or float, mono or (n, channels), any rate) as 16 kHz mono float32,
+    resampled on the fly; one stream can be read by several consumers in turn."""
+
+    def __init__(self, source: Iterable[Any], rate: int = RATE) -> None:
+        self._it: Iterator[Any] = iter(source)
+        self._resampler = None
+        if rate != RATE:
+            import soxr
+
+            self._resampler = soxr.ResampleStream(rate, RATE, 1, dtype="float32", quality="HQ")
+        self.ended = False
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        return self
+
+    def __next__(self) -> np.ndarray:
+        x = self.next()
+        if x is None:
+            raise StopIteration
+        return x
+
+    def next(self) -> np.ndarray | None:
+        """The next buffer, or None once the source has ended."""
+        if self.ended:
+            return None
+        try:
+            buf = next(self._it)
+        except StopIteration:
+            self.ended = True
+            return None
+        x = _to_mono_float(buf)
+        return self._resampler.resample_chunk(x) if self._resampler is not None else x
+
+
 def capture_utterance(
     source: Iterable[Any],
     clock: Clock | None = None,
@@ -139,16 +174,8 @@ def capture_utterance(
     cfg = config or PerceptionConfig()
     clk = clock or RealClock()
     det = UtteranceDetector(cfg)
-    resampler = None
-    if source_rate != RATE:
-        import soxr
-
-        resampler = soxr.ResampleStream(source_rate, RATE, 1, dtype="float32", quality="HQ")
     t0 = clk.now()
-    for buf in source:
-        x = _to_mono_float(buf)
-        if resampler is not None:
-            x = resampler.resample_chunk(x)
+    for x in MonoStream(source, source_rate):
         if det.push(x):
             break
         if not det.in_speech and clk.now() - t0 > cfg.live_start_timeout_s:

@@ -23,7 +23,7 @@ import numpy as np
 from resinhr.core.errors import NoSpeechError, ResinError
 from resinhr.core.turn import UserTurn
 from resinhr.perception.audio import audio_from_array
-from resinhr.perception.live import UtteranceDetector, _to_mono_float
+from resinhr.perception.live import MonoStream, UtteranceDetector
 from resinhr.perception.vad import RATE
 
 
@@ -52,30 +52,6 @@ class ChatTurn:
         }
 
 
-class _Stream:
-    """The source as 16 kHz mono float32 buffers, resampled on the fly; shared by every phase."""
-
-    def __init__(self, source: Iterable[Any], rate: int) -> None:
-        self._it: Iterator[Any] = iter(source)
-        self._resampler = None
-        if rate != RATE:
-            import soxr
-
-            self._resampler = soxr.ResampleStream(rate, RATE, 1, dtype="float32", quality="HQ")
-        self.ended = False
-
-    def next(self) -> np.ndarray | None:
-        if self.ended:
-            return None
-        try:
-            buf = next(self._it)
-        except StopIteration:
-            self.ended = True
-            return None
-        x = _to_mono_float(buf)
-        return self._resampler.resample_chunk(x) if self._resampler is not None else x
-
-
 @dataclass
 class ChatSession:
     """Runs turns on ``runner`` for each utterance heard in a stream."""
@@ -101,7 +77,7 @@ class ChatSession:
     def run(self, source: Iterable[Any], rate: int = RATE, max_turns: int | None = None) -> list[ChatTurn]:
         """Converse until the source ends, ``stop()`` is called or ``max_turns`` turns were taken."""
         cfg = self.runner.config.perception
-        stream = _Stream(source, rate)
+        stream = MonoStream(source, rate)
         detector = UtteranceDetector(cfg)
         while not self._stop.is_set() and (max_turns is None or len(self.turns) < max_turns):
             self._status("listening")
@@ -126,7 +102,7 @@ class ChatSession:
                 break
         return self.turns
 
-    def _listen(self, stream: _Stream, detector: UtteranceDetector) -> bool:
+    def _listen(self, stream: MonoStream, detector: UtteranceDetector) -> bool:
         """Feed ``detector`` until it holds a whole utterance; False when the stream ended silent."""
         while not self._stop.is_set():
             x = stream.next()
@@ -140,7 +116,7 @@ class ChatSession:
         return False
 
     def _respond(
-        self, turn: ChatTurn, stream: _Stream, detector: UtteranceDetector, heard_at: float, perception_ms: float
+        self, turn: ChatTurn, stream: MonoStream, detector: UtteranceDetector, heard_at: float, perception_ms: float
     ) -> Any:
         """Perform the answer; meanwhile read the stream (barge-in). Returns the next turn's detector."""
         assert turn.heard is not None
