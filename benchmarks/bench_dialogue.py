@@ -52,23 +52,27 @@ class CannedLLM:
         yield self.text
 
 
-def overhead(retriever_backend: str) -> dict[str, float] | None:
+def overhead(retriever_backend: str, profile: str = "full") -> dict[str, float] | None:
+    """One segment's planning with an instant canned answer: keyframes (full profile) or a choice
+    among library gestures that the composer then builds (small profile)."""
     cfg = load_config(
-        overrides={"dialogue": {"retriever": retriever_backend, "prompt_profile": "full"}}, environ={}
+        overrides={"dialogue": {"retriever": retriever_backend, "prompt_profile": profile}}, environ={}
     )
     lib = default_library()
-    tl = fit_gesture(lib.get("beat_both_palms_up"), 2.0)
-    n, t, k = tl.to_naoqi("plain")
-    llm = CannedLLM(json.dumps({"names": n, "times": t, "keys": k}))
-    retriever = make_retriever(retriever_backend, lib)
+    if profile == "full":
+        tl = fit_gesture(lib.get("beat_both_palms_up"), 2.0)
+        n, t, k = tl.to_naoqi("plain")
+        answer, source, label = {"names": n, "times": t, "keys": k}, "llm", "plan one segment"
+    else:
+        answer, source, label = {"gestures": [1], "size": "normal"}, "llm+select", "select profile: plan one segment"
     try:
-        planner = make_planner(cfg, llm, retriever)
+        planner = make_planner(cfg, CannedLLM(json.dumps(answer)), make_retriever(retriever_backend, lib))
     except Exception as e:  # the embedding model may be missing
         print(f"  ({retriever_backend} retriever unavailable: {e})")
         return None
     seg = ReplySegment(0, "That sounds like a wonderful idea!", Emotion.HAPPY, 7, 5, prosody_for("HAPPY", 7, 5))
     plan = planner.plan(seg, None, 2.0)
-    assert plan.source == "llm" and plan.modes == ["initial"], plan.attempts[0].to_dict()
+    assert plan.source == source and len(plan.attempts) == 1, plan.attempts[0].to_dict()
     name = getattr(planner.retriever, "name", retriever_backend)
     counter = iter(range(10**9))
 
@@ -77,34 +81,11 @@ def overhead(retriever_backend: str) -> dict[str, float] | None:
         return ReplySegment(0, f"{seg.text} ({next(counter)})", seg.emotion, 7, 5, seg.voice)
 
     stats = measure(lambda: planner.plan(fresh(), None, 2.0), repeats=100, warmup=5)
-    report(f"plan one segment, LLM excluded ({name})", stats, 10.0)
-    inner = [planner.plan(fresh(), None, 2.0).attempts[0].overhead_ms for _ in range(50)]
-    print(f"{'  of which retrieval+prompt+parse+verify':<48} p50 {statistics.median(inner):8.3f} ms")
+    report(f"{label}, LLM excluded ({name})", stats, 10.0)
+    if profile == "full":
+        inner = [planner.plan(fresh(), None, 2.0).attempts[0].overhead_ms for _ in range(50)]
+        print(f"{'  of which retrieval+prompt+parse+verify':<48} p50 {statistics.median(inner):8.3f} ms")
     return stats
-
-
-def overhead_select(retriever_backend: str) -> None:
-    """The small-model profile: retrieval + prompt + parse + the composer building the chosen gestures + verify."""
-    cfg = load_config(
-        overrides={"dialogue": {"retriever": retriever_backend, "prompt_profile": "small"}}, environ={}
-    )
-    llm = CannedLLM(json.dumps({"gestures": [1], "size": "normal"}))
-    try:
-        planner = make_planner(cfg, llm, make_retriever(retriever_backend, default_library()))
-    except Exception as e:  # the embedding model may be missing
-        print(f"  ({retriever_backend} retriever unavailable: {e})")
-        return
-    seg = ReplySegment(0, "That sounds like a wonderful idea!", Emotion.HAPPY, 7, 5, prosody_for("HAPPY", 7, 5))
-    plan = planner.plan(seg, None, 2.0)
-    assert plan.source == "llm+select", plan.attempts[0].to_dict()
-    counter = iter(range(10**9))
-
-    def fresh() -> ReplySegment:
-        return ReplySegment(0, f"{seg.text} ({next(counter)})", seg.emotion, 7, 5, seg.voice)
-
-    name = getattr(planner.retriever, "name", retriever_backend)
-    report(f"select profile: plan one segment, LLM excluded ({name})",
-           measure(lambda: planner.plan(fresh(), None, 2.0), repeats=100, warmup=5), 10.0)  # fmt: skip
 
 
 def embedded(runs: int) -> None:
@@ -161,8 +142,8 @@ def main() -> None:
     print(machine())
     overhead("lexical")
     overhead("auto")
-    overhead_select("lexical")
-    overhead_select("auto")
+    overhead("lexical", "small")
+    overhead("auto", "small")
     if not args.skip_llm:
         embedded(args.runs)
 
