@@ -15,7 +15,7 @@ from typing import Annotated, Any
 import typer
 from rich.console import Console
 
-from resinhr.cli.pipeline import ClockOpt, ConfigOpt, IPOpt, LLMOpt, RobotOpt, _config, _runner, summary, trace_store
+from resinhr.cli.pipeline import ClockOpt, ConfigOpt, IPOpt, LLMOpt, RobotOpt, _config, _runner, summary
 from resinhr.core.errors import ResinError
 
 
@@ -51,8 +51,8 @@ def register(app: typer.Typer) -> None:
         config: ConfigOpt = None,
     ) -> None:
         """Talk with the robot: every utterance heard is answered with speech and gestures."""
-        from resinhr.pipeline import write_turn
         from resinhr.pipeline.chat import ChatSession, ChatTurn, blocks, paced
+        from resinhr.pipeline.session import save_turn
 
         cfg = _config(config, llm, robot, nao_ip)
         if cfg.llm.backend == "none":
@@ -68,16 +68,13 @@ def register(app: typer.Typer) -> None:
 
         perceiver = get_perceiver(cfg.perception)
         perceiver.warm_up()  # the models load before the person speaks, not after
-        store = trace_store(cfg) if cfg.pipeline.trace else None
 
         def on_turn(t: ChatTurn) -> None:
             if t.result is not None:
                 t.out_dir = out / t.result.id
                 try:
                     # paper figures (matplotlib, ~0.7 s) would delay listening again: `resinhr report` makes them
-                    write_turn(t.result, t.out_dir, cfg.robot.naoqi_url, figures=False)
-                    if store is not None:
-                        store.record(t.result)
+                    save_turn(t.result, cfg, t.out_dir, figures=False)
                 except ResinError as e:
                     t.error = e.message
             if as_json:
@@ -101,7 +98,6 @@ def register(app: typer.Typer) -> None:
             session.stop()
 
         signal.signal(signal.SIGINT, interrupt)
-        mic: Any = None
         try:
             if audio is not None:
                 from resinhr.perception.audio import load_audio
@@ -112,8 +108,8 @@ def register(app: typer.Typer) -> None:
             elif nao_mic:
                 from resinhr.perception.nao_mic import NaoMicrophone
 
-                mic = NaoMicrophone(nao_mic, cfg.perception).__enter__()
-                session.run(mic.buffers(), 16000, turns)
+                with NaoMicrophone(nao_mic, cfg.perception) as mic:
+                    session.run(mic.buffers(), 16000, turns)
             else:
                 from resinhr.perception.live import microphone_source
 
@@ -122,10 +118,6 @@ def register(app: typer.Typer) -> None:
                 session.run(source, rate, turns)
         finally:
             signal.signal(signal.SIGINT, previous)
-            if mic is not None:
-                mic.__exit__(None, None, None)
-            if store is not None:
-                store.close()
         answered = sum(t.result is not None for t in session.turns)
         if not as_json:
             console.print(f"chat over: {answered} turn{'' if answered == 1 else 's'} answered, folders in {out}/")

@@ -127,15 +127,22 @@ def trace_store(cfg: ResinConfig) -> Any:
 
 
 def save_turn(
-    result: Any, cfg: ResinConfig, out: Path, on_stage: Callable[[StageEvent], None] | None = None
+    result: Any,
+    cfg: ResinConfig,
+    out: Path,
+    on_stage: Callable[[StageEvent], None] | None = None,
+    *,
+    figures: bool = True,
 ) -> dict[str, Path]:
-    """Write the turn folder to ``out`` and record the turn in the trace (unless ``pipeline.trace`` is off)."""
+    """Write the turn folder to ``out`` and record the turn in the trace (unless ``pipeline.trace`` is off).
+
+    ``figures``: also the paper figures (about 0.7 s of matplotlib), see ``write_turn``."""
     import time
 
     from resinhr.pipeline.files import write_turn
 
     t = time.perf_counter()
-    paths = write_turn(result, out, cfg.robot.naoqi_url)
+    paths = write_turn(result, out, cfg.robot.naoqi_url, figures=figures)
     if on_stage is not None:
         on_stage(StageEvent("written", "done", None, f"turn folder {out}", (time.perf_counter() - t) * 1000,
                             {"files": sorted(p.name for p in paths.values())}))  # fmt: skip
