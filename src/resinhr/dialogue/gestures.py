@@ -185,6 +185,17 @@ def head_coupling(body: NaoBody, points: int = 5) -> list[dict[str, float]]:
     ]
 
 
+def segment_view(segment: ReplySegment) -> dict[str, Any]:
+    """The phrase as the gesture prompts show it."""
+    return {
+        "text": segment.text,
+        "emotion": segment.emotion.value,
+        "emotion_words": list(segment.emotion_words),
+        "valence": round(segment.valence, 1),
+        "arousal": round(segment.arousal, 1),
+    }
+
+
 def example_view(hit: Retrieved) -> dict[str, Any]:
     kf = hit.gesture.spec.keyframes
     keys = [[round(float(a[0]) if isinstance(a, list) else float(a), 3) for a in ks] for ks in kf.keys]
@@ -376,13 +387,7 @@ class GesturePlanner:
     ) -> dict:
         return {
             "format": self.config.dialogue.gesture_format,
-            "segment": {
-                "text": segment.text,
-                "emotion": segment.emotion.value,
-                "emotion_words": list(segment.emotion_words),
-                "valence": round(segment.valence, 1),
-                "arousal": round(segment.arousal, 1),
-            },
+            "segment": segment_view(segment),
             "examples": [example_view(h) for h in hits],
             "joints": self._joint_table,
             "head_coupling": self._coupling,
@@ -588,7 +593,7 @@ class GesturePlanner:
             attempt = GestureAttempt(number, "select", reason="first attempt" if number == 1 else problems[-1])
             attempt.examples = [ExampleRef(h.gesture.id, h.score, h.reason) for h in hits]
             messages = render(
-                "select", segment=self.prompt_context(segment, [], start, target)["segment"], examples=views,
+                "select", segment=segment_view(segment), examples=views,
                 target_duration=round(target, 2), problems=problems,
             )  # fmt: skip
             overhead = time.perf_counter() - t0
