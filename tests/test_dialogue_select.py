@@ -18,20 +18,15 @@ from resinhr.motion.verifier import VerifyContext, verify
 from resinhr.speech.prosody import prosody_for
 
 
-@pytest.fixture()
-def server(llm_server):  # type: ignore[no-untyped-def]
-    return llm_server
-
-
 @pytest.fixture(scope="module")
 def retriever():
     return make_retriever("lexical")
 
 
-def config_for(server, profile="small"):
+def config_for(llm_server, profile="small"):
     return load_config(
         overrides={
-            "llm": {"backend": "openai", "base_url": server.base_url, "model": "scripted", "deadline_s": 5.0,
+            "llm": {"backend": "openai", "base_url": llm_server.base_url, "model": "scripted", "deadline_s": 5.0,
                     "max_retries": 0},
             "dialogue": {"retriever": "lexical", "prompt_profile": profile},
         },
@@ -82,51 +77,51 @@ def test_markup_in_a_reply_is_not_spoken():
         SegmentModel(text="<b></b>", emotion="HAPPY", valence=5, arousal=3)
 
 
-def test_small_profile_reply_uses_the_worked_examples(server):
-    server.reply_script.append({"content": json.dumps({"segments": [
+def test_small_profile_reply_uses_the_worked_examples(llm_server):
+    llm_server.reply_script.append({"content": json.dumps({"segments": [
         {"text": "Congratulations, well done!", "emotion": "HAPPY", "emotion_words": ["proud"], "valence": 7,
          "arousal": 5}]})})  # fmt: skip
     turn = UserTurn("I passed my exam!", (), "en", TurnEmotion.HAPPY, 0.8, 7.0, 5.0, 1.2, 0.1, 1.3, 1.4, None, "t")
-    reply = plan_reply(turn, None, config_for(server))
+    reply = plan_reply(turn, None, config_for(llm_server))
     assert reply.text == "Congratulations, well done!"
-    req = server.reply_requests()[0]
+    req = llm_server.reply_requests()[0]
     assert [m["role"] for m in req["messages"]] == ["system", "user", "assistant", "user", "assistant", "user"]
     assert "I passed my exam!" in req["messages"][-1]["content"]
     schema_props = req["messages"] and reply.calls[0].messages  # the call record keeps the prompt
     assert schema_props == req["messages"]
 
 
-def test_a_bad_choice_is_re_asked_then_built_and_verified(server, retriever):
-    server.gesture_script.append({"content": '{"gestures": [9], "size": "normal"}'})
-    server.gesture_script.append({"content": '{"gestures": [2], "size": "large"}'})
-    cfg = config_for(server)
+def test_a_bad_choice_is_re_asked_then_built_and_verified(llm_server, retriever):
+    llm_server.gesture_script.append({"content": '{"gestures": [9], "size": "normal"}'})
+    llm_server.gesture_script.append({"content": '{"gestures": [2], "size": "large"}'})
+    cfg = config_for(llm_server)
     planner = make_planner(cfg, retriever=retriever)
     plan = planner.plan(segment(), None, 2.0)
     assert plan.source == "llm+select" and plan.modes == ["select", "select"]
     first, second = plan.attempts
     assert first.parse == "failed" and "not a number from 1 to 4" in first.parse_error
-    reasked = server.gesture_requests()[1]["messages"][-1]["content"]
+    reasked = llm_server.gesture_requests()[1]["messages"][-1]["content"]
     assert "Your last choice was unusable" in reasked and "not a number from 1 to 4" in reasked
     offered = [e.id for e in second.examples]
     assert len(offered) == cfg.dialogue.select_candidates
     assert second.notes[0].startswith(f"chose {offered[1]}, size large")
     # the prompt is short: it lists descriptions, not keyframes
-    assert len(server.gesture_requests()[0]["messages"][-1]["content"]) < 1200
+    assert len(llm_server.gesture_requests()[0]["messages"][-1]["content"]) < 1200
     ctx = VerifyContext.from_config(cfg, previous_pose=plan.start_pose)
     assert verify(plan.timeline, ctx) == []
     assert abs(plan.timeline.duration - 2.0) < 0.6
 
 
-def test_a_failing_llm_leaves_the_segment_to_the_composer(server, retriever):
-    server.gesture_script.append({"status": 500})  # max_retries 0: the call fails at once
-    plan = make_planner(config_for(server), retriever=retriever).plan(segment(), None, 2.0)
+def test_a_failing_llm_leaves_the_segment_to_the_composer(llm_server, retriever):
+    llm_server.gesture_script.append({"status": 500})  # max_retries 0: the call fails at once
+    plan = make_planner(config_for(llm_server), retriever=retriever).plan(segment(), None, 2.0)
     assert plan.source in ("composer", "composer+repair")
     assert plan.attempts[0].mode == "select" and plan.attempts[0].call.error
     assert plan.attempts[-1].mode == "composer"
 
 
-def test_full_profile_still_asks_for_keyframes(server, retriever):
-    server.gesture_script.append({"content": '{"names": ["HeadYaw"], "times": [[0.6, 1.4]], "keys": [[0.2, 0.0]]}'})
-    plan = make_planner(config_for(server, "full"), retriever=retriever).plan(segment(), None, 1.5)
+def test_full_profile_still_asks_for_keyframes(llm_server, retriever):
+    llm_server.gesture_script.append({"content": '{"names": ["HeadYaw"], "times": [[0.6, 1.4]], "keys": [[0.2, 0.0]]}'})
+    plan = make_planner(config_for(llm_server, "full"), retriever=retriever).plan(segment(), None, 1.5)
     assert plan.source == "llm" and plan.modes == ["initial"]
-    assert "## 2. Examples" in server.gesture_requests()[0]["messages"][1]["content"]
+    assert "## 2. Examples" in llm_server.gesture_requests()[0]["messages"][1]["content"]

@@ -39,21 +39,16 @@ MOTION = {"content": json.dumps({"names": ["HeadPitch", "HeadYaw"], "times": [[0
                                  "keys": [[-0.15, 0.05, -0.05], [0.3, 0.0]]})}  # fmt: skip
 
 
-@pytest.fixture()
-def server(llm_turn_env):  # type: ignore[no-untyped-def]
-    return llm_turn_env
-
-
-def test_a_recorded_conversation_is_answered_turn_by_turn_with_memory(server, tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_a_recorded_conversation_is_answered_turn_by_turn_with_memory(llm_turn_env, tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     conv = np.concatenate([
         silence(0.5), speech("I got the job, I start on Monday!"), silence(1.5),
         speech("Thank you. How should I celebrate tonight?", "NEUTRAL"), silence(1.2),
     ])  # fmt: skip
     wav = tmp_path / "conversation.wav"
     write_wav(wav, (conv * 32767).astype(np.int16), RATE)
-    server.reply_script.extend([reply("Congratulations, that is wonderful!"),
+    llm_turn_env.reply_script.extend([reply("Congratulations, that is wonderful!"),
                                 reply("Maybe a nice dinner with your friends.", "NEUTRAL", 3, 1)])  # fmt: skip
-    server.gesture_script.extend([MOTION, MOTION])
+    llm_turn_env.gesture_script.extend([MOTION, MOTION])
     out = tmp_path / "chat"
     code = main(["chat", "--audio", str(wav), "--fast", "--clock", "virtual", "--llm", "openai", "--out", str(out),
                  "--json"])  # fmt: skip
@@ -63,9 +58,9 @@ def test_a_recorded_conversation_is_answered_turn_by_turn_with_memory(server, tm
     assert "job" in lines[0]["heard"].lower() and "celebrate" in lines[1]["heard"].lower()
     assert all(t["ended_by"] == "silence" for t in lines)
     # the second reply prompt carries the first exchange: one conversation, not two first meetings
-    second = json.dumps(server.reply_requests()[1]["messages"])
+    second = json.dumps(llm_turn_env.reply_requests()[1]["messages"])
     assert "Congratulations, that is wonderful!" in second and "Monday" in second
-    first = json.dumps(server.reply_requests()[0]["messages"])
+    first = json.dumps(llm_turn_env.reply_requests()[0]["messages"])
     assert "Congratulations" not in first
     for t in lines:
         doc = json.loads((Path(t["out_dir"]) / "turn.json").read_text())
@@ -82,7 +77,7 @@ def test_chat_without_an_llm_is_refused_clearly(tmp_path, capsys) -> None:  # ty
 
 
 @pytest.mark.slow
-def test_speaking_again_stops_the_robot_and_is_the_next_turn(server, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+def test_speaking_again_stops_the_robot_and_is_the_next_turn(llm_turn_env, monkeypatch) -> None:  # type: ignore[no-untyped-def]
     from resinhr.core.clock import RealClock
     from resinhr.core.config import load_config
     from resinhr.perception import get_perceiver
@@ -91,8 +86,8 @@ def test_speaking_again_stops_the_robot_and_is_the_next_turn(server, monkeypatch
 
     long_line = ("Oh, that reminds me of a long story about a robot who learned to dance, "
                  "and it took many weeks of patient practice in the lab every single evening.")  # fmt: skip
-    server.reply_script.extend([reply(long_line, "NEUTRAL", 2, 1), reply("Of course, go ahead.", "NEUTRAL", 2, 0)])
-    server.gesture_script.extend([MOTION, MOTION])
+    llm_turn_env.reply_script.extend([reply(long_line, "NEUTRAL", 2, 1), reply("Of course, go ahead.", "NEUTRAL", 2, 0)])
+    llm_turn_env.gesture_script.extend([MOTION, MOTION])
     cfg = load_config(overrides={"llm": {"backend": "openai"}, "pipeline": {"trace": False}})
     # the second utterance starts 2.5 s after the first ends: the robot is mid-story by then
     conv = np.concatenate([speech("Tell me something about yourself.", "NEUTRAL"), silence(2.5),

@@ -13,23 +13,18 @@ from resinhr.pipeline import TraceStore
 from resinhr.speech import make_tts, prosody_for
 
 
-@pytest.fixture()
-def server(llm_turn_env):  # type: ignore[no-untyped-def]
-    return llm_turn_env
-
-
-def test_turn_with_llm_reply_and_gestures(server, tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_turn_with_llm_reply_and_gestures(llm_turn_env, tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     segs = [
         {"text": "That is fantastic news!", "emotion": "HAPPY", "emotion_words": ["fantastic"], "valence": 7,
          "arousal": 6},
         {"text": "You must be very proud of yourself.", "emotion": "HAPPY", "emotion_words": ["proud"],
          "valence": 6, "arousal": 4},
     ]  # fmt: skip
-    server.reply_script.append({"content": json.dumps({"segments": segs})})
+    llm_turn_env.reply_script.append({"content": json.dumps({"segments": segs})})
     motion = {"names": ["HeadPitch", "HeadYaw"], "times": [[0.5, 1.0, 1.5], [0.7, 1.5]],
               "keys": [[-0.15, 0.05, -0.05], [0.3, 0.0]]}  # fmt: skip
     for _ in segs:
-        server.gesture_script.append({"content": json.dumps(motion)})
+        llm_turn_env.gesture_script.append({"content": json.dumps(motion)})
     clip = make_tts().synthesize("I got the job, I start on Monday!", prosody_for("HAPPY"))
     wav = tmp_path / "user.wav"
     write_wav(wav, clip.pcm, clip.sample_rate)
@@ -42,7 +37,7 @@ def test_turn_with_llm_reply_and_gestures(server, tmp_path, capsys) -> None:  # 
     assert [s["gesture"]["source"] for s in doc["segments"]] == ["llm", "llm"]
     assert all(s["alignment"]["note"].endswith("anchored to words") for s in doc["segments"])
     assert doc["metrics"]["tsa_ms"] < 20.0 and doc["status"] == "completed"
-    assert len(server.requests) == 3  # one reply, one gesture per segment
+    assert len(llm_turn_env.requests) == 3  # one reply, one gesture per segment
     store = TraceStore(tmp_path / "trace.sqlite")
     assert store.count("llm_calls", doc["id"]) == 3
     calls = store._db.execute("SELECT channel, messages FROM llm_calls WHERE turn_id = ?", (doc["id"],)).fetchall()
@@ -51,7 +46,7 @@ def test_turn_with_llm_reply_and_gestures(server, tmp_path, capsys) -> None:  # 
     store.close()
 
 
-def test_stop_while_the_llm_plans_ends_the_turn_before_anything_moves(server) -> None:  # type: ignore[no-untyped-def]
+def test_stop_while_the_llm_plans_ends_the_turn_before_anything_moves(llm_turn_env) -> None:  # type: ignore[no-untyped-def]
     import threading
 
     from resinhr.core.clock import VirtualClock
@@ -60,7 +55,7 @@ def test_stop_while_the_llm_plans_ends_the_turn_before_anything_moves(server) ->
 
     # a gesture answer that streams slowly (the backend checks cancellation between pieces)
     motion = {"names": ["HeadYaw"], "times": [[0.5, 1.0]], "keys": [[0.3, 0.0]]}
-    server.gesture_script.append({"chunk_delay": 1.0, "content": json.dumps(motion)})
+    llm_turn_env.gesture_script.append({"chunk_delay": 1.0, "content": json.dumps(motion)})
     cfg = load_config(overrides={"llm": {"backend": "openai"}})
     runner = TurnRunner(cfg, clock=VirtualClock())
     timer = threading.Timer(0.5, runner.stop)
