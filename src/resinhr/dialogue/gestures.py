@@ -100,8 +100,11 @@ class OfflineComposer:
         notes = [f"gestures {', '.join(c.gesture_ids) or '(none)'}", *c.attempts]
         return Composed(c.timeline, notes, list(c.repairs))
 
-    def fits(self, segment: ReplySegment, previous_pose: Mapping[str, float], duration: float, gesture_id: str) -> bool:
-        return self.composer.fits(gesture_id, self._segment(segment, previous_pose, duration))
+    def fits(
+        self, segment: ReplySegment, previous_pose: Mapping[str, float], duration: float, gesture_ids: list[str]
+    ) -> list[bool]:
+        """Which of the gestures can be made in the phrase's time (``Composer.fits``)."""
+        return self.composer.fits(gesture_ids, self._segment(segment, previous_pose, duration))
 
     def plan_chosen(
         self,
@@ -575,7 +578,8 @@ class GesturePlanner:
         )
         # offer only what can be made in the phrase's time: a choice the composer must drop is no choice
         fits = getattr(self.composer, "fits", None)
-        hits = [h for h in found if fits is None or fits(segment, start, target, h.gesture.id)][:n]
+        ok = fits(segment, start, target, [h.gesture.id for h in found]) if fits is not None else [True] * len(found)
+        hits = [h for h, fit in zip(found, ok, strict=True) if fit][:n]
         attempts: list[GestureAttempt] = []
         if not hits:
             why = "no retrieved library gesture fits the phrase's time" if found else "no library gesture was retrieved"

@@ -297,12 +297,13 @@ class Composer:
             (time.perf_counter() - t0) * 1000,
         )
 
-    def fits(self, gesture_id: str, segment: Segment, strength: float = 1.0) -> bool:
-        """Whether the gesture alone can be placed in the segment: after the transition from its
-        start pose, compressed no further than the joints' speed and acceleration limits allow."""
-        g = self.library.get(gesture_id)
+    def fits(self, gesture_ids: Sequence[str], segment: Segment, strength: float = 1.0) -> list[bool]:
+        """For each gesture, whether it alone can be placed in the segment: after the transition from
+        the segment's start pose, compressed no further than the joints' speed and acceleration
+        limits allow."""
         m = Modulation.for_emotion(segment.valence, segment.arousal, strength)
-        return self._compressible(g, m, segment.duration - self._transition(self._start_pose(segment), m))
+        room = segment.duration - self._transition(self._start_pose(segment), m)  # the same for every one
+        return [self._compressible(self.library.get(g), m, room) for g in gesture_ids]
 
     def _compressible(self, g: Gesture, m: Modulation, room: float, slow: float = 1.0) -> bool:
         """Whether ``g`` (modulated by ``m``) can be compressed into ``room`` seconds within its joints'
