@@ -4,8 +4,10 @@ Runs the offline backend end to end (file → VAD → Whisper → voice features
 fusion) on every clip of a CSV with a header ``path,label,transcript,speaker,corpus``: voice
 features against the population norms, then against each speaker's earlier clips only (in file
 order). Prints UAR, accuracy, macro-F1, per-class recall, arousal and valence ordering, against the
-issue's targets. The default corpus is the development set ``../shared/data/ser-dev/labels.csv``
-(EmoDB, research use only: nothing of it is stored by this script).
+issue's targets. A clip is scored by the decision among the corpus's classes (the field's closed-set
+protocol, a forced choice); the turns' own seven-way decision is printed beside it. The default
+corpus is the development set ``../shared/data/ser-dev/labels.csv`` (EmoDB, research use only:
+nothing of it is stored by this script).
 
 Every clip is measured once (VAD, Whisper, Praat: ``OfflinePerceiver.measure``) and then read as
 often as a mode needs (``OfflinePerceiver.read``), so the extra modes cost little:
@@ -51,7 +53,7 @@ from resinhr.core.errors import ResinError
 from resinhr.perception import cues
 from resinhr.perception.audio import Audio, audio_from_array, load_audio
 from resinhr.perception.offline import Measured, OfflinePerceiver
-from resinhr.perception.ser_eval import Item, collect, evaluate, nested_loso, row_metrics
+from resinhr.perception.ser_eval import Item, collect, corpus_classes, evaluate, nested_loso, row_metrics
 from resinhr.perception.voice_model import CueModel
 
 DEV = Path(__file__).resolve().parents[2] / "shared" / "data" / "ser-dev" / "labels.csv"
@@ -179,8 +181,12 @@ def read_all(
     online: bool,
     overrides: dict[str, Any] | None = None,
     cue_set: cues.CueSet = cues.DEFAULT,
+    closed: bool = True,
 ) -> dict[str, Any]:
+    """One reading of every clip; ``closed``: scored among the corpus's classes (forced choice), the
+    turns' own seven-way decisions beside it in ``open_set``."""
     reader = OfflinePerceiver(PerceptionConfig(**(overrides or {})), CueModel(cue_set=cue_set))
+    classes = corpus_classes(items) if closed else None
 
     def perceive(path: Path, baseline: Any = None) -> Any:
         m = measured[str(path)]
@@ -188,7 +194,7 @@ def read_all(
             raise m
         return reader.read(m, baseline)
 
-    return evaluate(items, perceive, reader.new_baseline if online else None).to_dict()
+    return evaluate(items, perceive, reader.new_baseline if online else None, classes).to_dict()
 
 
 def _line(d: dict[str, Any]) -> str:
@@ -285,17 +291,24 @@ def main() -> None:
         recall = {k: v for k, v in d["recall"].items() if v is not None}
         print(f"{mode:>10}: {_line(d)}  (targets: UAR {TARGETS['uar_' + mode]:.2f}, arousal 0.95, valence 0.75)")
         print("            recall: " + "  ".join(f"{k}={v:.2f}" for k, v in recall.items()))
+        o = d["open_set"]
+        print(
+            f"            the turns' own 7-way decision (UNKNOWN included): UAR {o['uar']:.3f}  "
+            f"accuracy {o['accuracy']:.3f}  macro-F1 {o['macro_f1']:.3f}"
+        )
         print("            per speaker UAR: " + "  ".join(f"{k} {v['uar']:.2f}" for k, v in d["per_speaker"].items()))
     if args.nested_loso:
         out["nested"] = {m: nested(items, measured, m == "online", args.orders) for m in ("population", "online")}
     if args.orders:
-        uars = [read_all(seq, measured, True)["uar"] for seq in shuffled(items, args.orders)]
+        reads = [read_all(seq, measured, True) for seq in shuffled(items, args.orders)]
+        uars, open_uars = [d["uar"] for d in reads], [d["open_set"]["uar"] for d in reads]
         sd = statistics.stdev(uars) if len(uars) > 1 else 0.0
         print(
             f"  online baseline over {args.orders} random clip orders: UAR mean {statistics.mean(uars):.3f}  "
-            f"SD {sd:.3f}  range {min(uars):.3f}-{max(uars):.3f}  (file order {out['online']['uar']:.3f})"
+            f"SD {sd:.3f}  range {min(uars):.3f}-{max(uars):.3f}  (file order {out['online']['uar']:.3f});  "
+            f"the 7-way decision: mean {statistics.mean(open_uars):.3f}  range {min(open_uars):.3f}-{max(open_uars):.3f}"
         )
-        out["orders"] = {"uar": uars, "mean": statistics.mean(uars), "sd": sd}
+        out["orders"] = {"uar": uars, "mean": statistics.mean(uars), "sd": sd, "open_uar": open_uars}
     if args.conditions:
         out["conditions"] = {}
         for name, transform in CONDITIONS.items():

@@ -33,6 +33,7 @@ BAD: dict[str, list[str]] = {
     "--library": ["{missing}"],
     "--emotion": ["excited"],
     "--normalisation": ["loudness"],
+    "--classes": ["happy,bored", "happy"],
     "--c": ["0", "x"],
     "--valence": ["x", "11"],
     "--arousal": ["x", "-11"],

@@ -14,8 +14,12 @@ from resinhr.core.errors import AudioInputError, InputFileError
 from resinhr.core.turn import UserTurn
 from resinhr.perception.ser_eval import (
     Item,
+    closed_set,
     collect,
+    corpus_classes,
     evaluate,
+    format_report,
+    parse_classes,
     parse_label,
     parse_ravdess_name,
     wer,
@@ -80,7 +84,7 @@ def test_wer() -> None:
     assert parse_label("Fear") is Emotion.FEARFUL and parse_label("DISGUSTED") is Emotion.DISGUSTED
 
 
-def turn(emotion: Emotion, transcript: str) -> UserTurn:
+def turn(emotion: Emotion, transcript: str, probabilities: dict[str, float] | None = None) -> UserTurn:
     return UserTurn(
         transcript=transcript,
         words=(),
@@ -95,6 +99,7 @@ def turn(emotion: Emotion, transcript: str) -> UserTurn:
         audio_duration=1.0,
         prosody=None,
         backend="stand-in",
+        evidence={} if probabilities is None else {"class_probabilities": probabilities},
     )
 
 
@@ -126,6 +131,66 @@ def test_metrics_on_a_hand_computed_example(tmp_path: Path) -> None:
     assert sum(map(sum, r.confusion)) == 4
     assert (r.word_errors, r.reference_words) == (0 + 1 + 1 + 6, 24)
     assert len(r.failures) == 1 and "silent" in r.failures[0][1]
+
+
+def test_closed_set_scores_the_best_of_the_corpus_classes_and_keeps_the_turns_own(tmp_path: Path) -> None:
+    """A corpus without surprise: a turn that said SURPRISED is scored by its best corpus class.
+
+    a: SURPRISED 0.5 > HAPPY 0.3 > ANGRY 0.2, truth HAPPY: closed HAPPY (right), own SURPRISED (wrong)
+    b: UNKNOWN (under the confidence floor), ANGRY most probable, truth ANGRY: closed right, own wrong
+    c: SAD, truth SAD: right both ways.  d: no probabilities (another backend): its own NEUTRAL stands.
+    """
+    items = [
+        Item(tmp_path / "a", Emotion.HAPPY, None),
+        Item(tmp_path / "b", Emotion.ANGRY, None),
+        Item(tmp_path / "c", Emotion.SAD, None),
+        Item(tmp_path / "d", Emotion.SAD, None),
+    ]
+    answers = {
+        "a": turn(Emotion.SURPRISED, "", {"SURPRISED": 0.5, "HAPPY": 0.3, "ANGRY": 0.2}),
+        "b": turn(Emotion.UNKNOWN, "", {"ANGRY": 0.3, "HAPPY": 0.29, "FEARFUL": 0.29, "SURPRISED": 0.12}),
+        "c": turn(Emotion.SAD, "", {"SAD": 0.9, "NEUTRAL": 0.1}),
+        "d": turn(Emotion.NEUTRAL, ""),
+    }
+    assert corpus_classes(items) == ("HAPPY", "SAD", "ANGRY")
+    assert closed_set(answers["a"], corpus_classes(items)) == "HAPPY"
+    assert closed_set(answers["d"], corpus_classes(items)) == "NEUTRAL"
+
+    closed = evaluate(items, lambda p: answers[p.name], classes=corpus_classes(items))
+    assert [r["predicted"] for r in closed.rows] == ["HAPPY", "ANGRY", "SAD", "NEUTRAL"]
+    assert [r["open_predicted"] for r in closed.rows] == ["SURPRISED", "UNKNOWN", "SAD", "NEUTRAL"]
+    # closed: HAPPY 1/1, ANGRY 1/1, SAD 1/2 -> UAR 5/6; own: 0, 0, 1/2 -> 1/6
+    assert closed.metrics()["uar"] == pytest.approx(5 / 6) and closed.accuracy == 0.75
+    assert closed.open_set()["uar"] == pytest.approx(1 / 6) and closed.open_set()["accuracy"] == 0.25
+    d = closed.to_dict()
+    assert d["classes"] == ["HAPPY", "SAD", "ANGRY"] and d["open_set"]["uar"] == pytest.approx(1 / 6)
+    text = format_report(closed)
+    assert "decided among the 3 classes HAPPY, SAD, ANGRY" in text and "UAR 0.167" in text
+
+    own = evaluate(items, lambda p: answers[p.name])
+    assert [r["predicted"] for r in own.rows] == [r["open_predicted"] for r in own.rows]
+    assert own.metrics()["uar"] == pytest.approx(1 / 6) and own.to_dict()["classes"] is None
+    assert "decided among" not in format_report(own)
+
+
+def test_parse_classes() -> None:
+    items = [Item(Path("a"), Emotion.SAD, None), Item(Path("b"), Emotion.NEUTRAL, None)]
+    assert parse_classes("corpus", items) == ("NEUTRAL", "SAD")
+    assert parse_classes("ALL", items) is None
+    assert parse_classes("sad, joy,anger", items) == ("HAPPY", "SAD", "ANGRY")
+    with pytest.raises(ValueError, match="bored"):
+        parse_classes("happy,bored", items)
+    with pytest.raises(ValueError, match="at least two"):
+        parse_classes("happy", items)
+    with pytest.raises(ValueError, match="at least two"):
+        parse_classes("happy,unknown", items)
+
+
+def test_eval_ser_refuses_unknown_classes_in_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "c.csv").write_text("path,label\na.wav,happy\n")
+    assert main(["eval", "ser", str(tmp_path / "c.csv"), "--classes", "happy,bored"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "bored" in err and "--classes corpus, all" in err
 
 
 def test_csv_corpus(tmp_path: Path) -> None:

@@ -86,16 +86,30 @@ def eval_ser_command(
             help="normalise each speaker's voice against their earlier clips only (needs a speaker column)",
         ),
     ] = False,
+    classes: Annotated[
+        str,
+        typer.Option(
+            "--classes",
+            help="decide among: corpus (the emotions the corpus labels, a forced choice), all (the turn's own "
+            "seven-way decision), or a list such as happy,sad,angry,neutral; the seven-way figures are always shown",
+        ),
+    ] = "corpus",
     backend: BackendOpt = None,
     config: ConfigOpt = None,
 ) -> None:
     """Speech emotion recognition: accuracy, UAR, macro-F1, confusion, per speaker/corpus, orderings, WER."""
-    from resinhr.core.errors import InputFileError
+    from resinhr.core.errors import InputFileError, ResinError
     from resinhr.perception import get_perceiver, load_audio
-    from resinhr.perception.ser_eval import collect, evaluate, format_report
+    from resinhr.perception.ser_eval import collect, evaluate, format_report, parse_classes
 
+    try:
+        parse_classes(classes, [])  # a typo is refused before the corpus is read
+    except ValueError as e:
+        raise ResinError(str(e), "give --classes corpus, all, or emotion names such as happy,sad") from None
     cfg = _config(config, backend)
-    items = collect(corpus)[:limit]
+    everything = collect(corpus)
+    items = everything[:limit]
+    decide_among = parse_classes(classes, everything)  # the corpus's classes, not just the first N's
     perceiver = get_perceiver(cfg)
     if online_baseline and not any(item.speaker for item in items):
         raise InputFileError(
@@ -111,7 +125,7 @@ def eval_ser_command(
     def perceive(path: Path, baseline: object = None) -> UserTurn:
         return perceiver.perceive(load_audio(path, cfg), baseline)
 
-    report = evaluate(items, perceive, perceiver.new_baseline if online_baseline else None)
+    report = evaluate(items, perceive, perceiver.new_baseline if online_baseline else None, decide_among)
     typer.echo(json.dumps(report.to_dict(), indent=2) if as_json else format_report(report))
 
 

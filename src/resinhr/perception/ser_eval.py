@@ -14,6 +14,13 @@ arousal (every pair of a high-arousal clip — ANGRY, HAPPY, FEARFUL, SURPRISED 
 — SAD, NEUTRAL —, ordered right when the first has the higher arousal; ties count half) and valence
 (HAPPY against SAD and ANGRY). With ``new_baseline`` (``eval ser --online-baseline``) each
 speaker's clips are read in file order against a baseline of that speaker's earlier clips only.
+
+A corpus rarely has all seven of resinhr's emotions (EmoDB and CREMA-D have no surprise). With
+``classes`` the decision scored is the field's closed-set one: the most probable of the corpus's
+classes, a forced choice (``closed_set``). A decision outside them can only be wrong there and says
+nothing about telling the corpus's emotions apart. The turn's own decision among all seven (what the
+robot reacts to, UNKNOWN included) is kept in every row as ``open_predicted`` and scored beside it
+(``open_set``), so both figures are always reported.
 """
 
 from __future__ import annotations
@@ -22,7 +29,7 @@ import bisect
 import csv
 import re
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Collection, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -282,6 +289,40 @@ def ordering(rows: list[dict[str, Any]], key: str, high: tuple[str, ...], low: t
     return wins / (len(hi) * len(lo))
 
 
+def corpus_classes(items: Iterable[Item]) -> tuple[str, ...]:
+    """The emotions a corpus labels, in resinhr's order (UNKNOWN is no class)."""
+    present = {i.label.value for i in items}
+    return tuple(e.value for e in Emotion.known() if e.value in present)
+
+
+def parse_classes(spec: str, items: Iterable[Item]) -> tuple[str, ...] | None:
+    """``corpus`` (the labels the corpus uses), ``all`` (None: the turn's own seven-way decision) or a
+    comma-separated list of emotion names; ValueError saying which name is not an emotion."""
+    key = spec.strip().lower()
+    if key == "all":
+        return None
+    if key == "corpus":
+        return corpus_classes(items)
+    names = [n for n in (part.strip() for part in spec.split(",")) if n]
+    chosen = {parse_label(n).value for n in names}
+    if Emotion.UNKNOWN.value in chosen or len(chosen) < 2:
+        raise ValueError(f"--classes {spec!r} must name at least two emotions (or be corpus or all)")
+    return tuple(e.value for e in Emotion.known() if e.value in chosen)
+
+
+def closed_set(turn: UserTurn, classes: Collection[str]) -> str:
+    """The turn's decision among ``classes`` only: the most probable of them (a forced choice).
+
+    A backend whose turn carries no class probabilities keeps its own decision.
+    """
+    probs = turn.evidence.get("class_probabilities")
+    among = {k: float(v) for k, v in probs.items() if k in classes} if isinstance(probs, dict) else {}
+    if not among:
+        return turn.emotion.value
+    order = [e.value for e in Emotion.known()]
+    return max(among, key=lambda k: (among[k], -order.index(k) if k in order else 0))
+
+
 @dataclass(kw_only=True)
 class Report:
     labels: list[str]
@@ -295,6 +336,7 @@ class Report:
     failures: list[tuple[str, str]] = field(default_factory=list)
     rows: list[dict[str, Any]] = field(default_factory=list)
     online_baseline: bool = False
+    classes: tuple[str, ...] | None = None  # the closed set decided among; None: the turn's own decision
 
     @property
     def accuracy(self) -> float | None:
@@ -312,6 +354,10 @@ class Report:
             m.pop("recall")
             out[name] = m
         return out
+
+    def open_set(self) -> dict[str, Any]:
+        """Accuracy, UAR, macro-F1 and recall of the turns' own seven-way decisions (UNKNOWN included)."""
+        return class_metrics([r["label"] for r in self.rows], [r["open_predicted"] for r in self.rows])
 
     @property
     def arousal_ordering(self) -> float | None:
@@ -331,6 +377,7 @@ class Report:
         return {
             "n": self.n,
             "online_baseline": self.online_baseline,
+            "classes": None if self.classes is None else list(self.classes),
             "accuracy": self.accuracy,
             "uar": m["uar"],
             "macro_f1": m["macro_f1"],
@@ -339,6 +386,7 @@ class Report:
             "per_speaker": self.groups("speaker"),
             "per_corpus": self.groups("corpus"),
             "recall": self.recall,
+            "open_set": self.open_set(),
             "labels": self.labels,
             "confusion": self.confusion,
             "wer": self.wer,
@@ -352,8 +400,12 @@ def evaluate(
     items: list[Item],
     perceive: Callable[..., UserTurn],
     new_baseline: Callable[[str], Any] | None = None,
+    classes: Collection[str] | None = None,
 ) -> Report:
     """Run ``perceive`` on every item; a file that fails counts against accuracy as UNKNOWN.
+
+    With ``classes`` each turn is scored by its decision among those classes (``closed_set``), else
+    by its own; every row keeps both (``predicted``, ``open_predicted``).
 
     With ``new_baseline``, an item with a speaker is read as ``perceive(path, baseline)`` with that
     speaker's baseline, made on their first item and carried through their later ones in file
@@ -373,6 +425,7 @@ def evaluate(
         reference_words=0,
         latencies_s=[],
         online_baseline=new_baseline is not None,
+        classes=None if classes is None else tuple(classes),
     )
     baselines: dict[str, Any] = {}
     for item in items:
@@ -385,15 +438,22 @@ def evaluate(
                 turn = perceive(item.path, baselines[item.speaker])
             else:
                 turn = perceive(item.path)
-            predicted, transcript = turn.emotion.value, turn.transcript
+            own, transcript = turn.emotion.value, turn.transcript
+            predicted = own if classes is None else closed_set(turn, classes)
         except ResinError as e:
-            predicted, transcript = Emotion.UNKNOWN.value, ""
+            own = predicted = Emotion.UNKNOWN.value
+            transcript = ""
             report.failures.append((str(item.path), str(e)))
         report.latencies_s.append(time.perf_counter() - t)
         report.n += 1
         report.correct += predicted == item.label.value
         confusion[index[item.label.value]][index[predicted]] += 1
-        row: dict[str, Any] = {"path": str(item.path), "label": item.label.value, "predicted": predicted}
+        row: dict[str, Any] = {
+            "path": str(item.path),
+            "label": item.label.value,
+            "predicted": predicted,
+            "open_predicted": own,
+        }
         row.update(speaker=item.speaker, corpus=item.corpus)
         if turn is not None:
             row.update(valence=turn.valence, arousal=turn.arousal, confidence=turn.emotion_confidence)
@@ -416,11 +476,19 @@ def evaluate(
 def format_report(report: Report) -> str:
     mode = "online per-speaker baseline" if report.online_baseline else "population norms (no speaker baseline)"
     lines = [f"files: {report.n}   failures: {len(report.failures)}   voice normalised against: {mode}"]
+    if report.classes is not None:
+        lines.append(f"decided among the {len(report.classes)} classes {', '.join(report.classes)} (forced choice)")
     m = report.metrics()
     lines.append(
         f"accuracy: {_f(report.accuracy)}   UAR: {_f(m['uar'])}   macro-F1: {_f(m['macro_f1'])}   "
         f"arousal ordering: {_f(report.arousal_ordering)}   valence ordering: {_f(report.valence_ordering)}"
     )
+    if report.classes is not None:
+        o = report.open_set()
+        lines.append(
+            f"the turns' own decision among all 7 (UNKNOWN included): accuracy {_f(o['accuracy'])}   "
+            f"UAR {_f(o['uar'])}   macro-F1 {_f(o['macro_f1'])}"
+        )
     w = report.wer
     lines.append(f"WER: {w:.3f} ({report.word_errors}/{report.reference_words} words)" if w is not None else "WER: n/a")
     if report.latencies_s:
