@@ -347,6 +347,12 @@ def test_no_early_reading_when_switched_off() -> None:
         ("So I told him and", False),
         ("um", False),
         ("", False),
+        ("Wait.", False),  # "Wait, can I ask you something?" read at its comma
+        ("Hey!", False),
+        ("I can't wait.", True),  # an opening word that closes a sentence
+        ("Thanks.", True),
+        ("No.", True),
+        ("...", False),
     ],
 )
 def test_reads_finished(text: str, finished: bool) -> None:

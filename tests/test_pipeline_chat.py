@@ -144,7 +144,7 @@ def test_speaking_again_stops_the_robot_and_is_the_next_turn(llm_turn_env, monke
     session = ChatSession(runner=runner, perceiver=perceiver, barge_in=True, live=True)
     t0 = time.perf_counter()
     turns = session.run(paced(conv, RATE), RATE)
-    assert [t.barged_in for t in turns] == [True, False], [t.error for t in turns]
+    assert [t.barged_in for t in turns] == [True, False], [(t.heard and t.heard.transcript, t.error) for t in turns]
     assert turns[0].result is not None, turns[0].error
     first, second = turns
     assert first.result.status == "interrupted"

@@ -222,15 +222,24 @@ _GOES_ON = frozenset(
 )
 
 
+#: words that, said alone before a pause, open an utterance more often than they are one: "Wait, can I
+#: ask you something?" pauses at its comma, and Whisper writes the part before it as "Wait." (with a
+#: full stop, since it cannot hear what follows). Said alone they still end on the full silence.
+_OPENS = frozenset(["wait", "hey", "look", "listen", "actually", "oh", "okay", "ok", "sorry", "excuse", "hi", "now"])
+
+
 def reads_finished(text: str) -> bool:
-    """Whether a transcript reads as a finished utterance: not cut on a comma or an ellipsis, and
-    not on a word that announces more (``_GOES_ON``). Whisper's final full stop is not required:
-    with a fitted window it often leaves it out."""
+    """Whether a transcript reads as a finished utterance: not cut on a comma or an ellipsis, not on
+    a word that announces more (``_GOES_ON``), and not one opening word alone (``_OPENS``).
+    Whisper's final full stop is not required: with a fitted window it often leaves it out."""
     t = text.strip()
     if not t or t.endswith(("...", "…", ",", ";", ":", "-")):
         return False
-    words = t.lower().replace("’", "'").split()
-    return words[-1].strip(".!?\"'()") not in _GOES_ON
+    words = [w.strip(".!?\"'()") for w in t.lower().replace("’", "'").split()]
+    words = [w for w in words if w]
+    if not words or (len(words) == 1 and words[0] in _OPENS):
+        return False
+    return words[-1] not in _GOES_ON
 
 
 class EarlyReading:
