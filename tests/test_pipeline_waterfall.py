@@ -125,6 +125,39 @@ def test_a_recordings_first_turn_warms_the_embedded_llm_and_the_planner_while_it
     assert llm.warmed == ["resinhr-warm"]
     assert first.latencies_ms["warm_wait_ms"] >= 0.0
     assert "warm_wait_ms" not in second.latencies_ms
-    # a runner whose LLM keeps no prompt state (a server, none) warms nothing and waits for nothing
-    plain = TurnRunner(cfg, clock=VirtualClock()).respond(wav, "Well done.")
-    assert "warm_wait_ms" not in plain.latencies_ms
+    # no model: the offline composer plans one phrase beside perception, once
+    plain = TurnRunner(cfg, clock=VirtualClock())
+    warmed: list[str] = []
+    plan = plain.planner.plan
+    plain.planner.plan = lambda *a, **k: (warmed.append(threading.current_thread().name), plan(*a, **k))[1]  # type: ignore[method-assign]
+    assert "warm_wait_ms" in plain.respond(wav, "Well done.").latencies_ms
+    assert warmed[0] == "resinhr-warm" and "resinhr-warm" not in warmed[1:]
+    assert "warm_wait_ms" not in plain.respond(wav, "Well done.").latencies_ms
+
+
+def test_warming_beside_perception_sends_a_server_no_request() -> None:
+    """A server's model would be asked to plan a phrase: only the retrieval is loaded."""
+    from resinhr.core.clock import VirtualClock
+    from resinhr.core.config import load_config
+    from resinhr.pipeline import TurnRunner
+
+    class Server:
+        name, model = "openai", "remote"
+        requests = 0
+
+        def chat(self, *a, **k):  # type: ignore[no-untyped-def]
+            Server.requests += 1
+            raise AssertionError("warming sent the server a request")
+
+        stream = chat
+
+    cfg = load_config(overrides={"pipeline": {"trace": False}}, environ={})
+    runner = TurnRunner(cfg, clock=VirtualClock(), llm=Server())
+    searched: list[str] = []
+    retrieve = runner.planner.retriever.retrieve
+    runner.planner.retriever.retrieve = lambda text, *a, **k: (searched.append(text), retrieve(text, *a, **k))[1]  # type: ignore[method-assign]
+    thread = runner._warm_beside()
+    assert thread is not None
+    thread.join(60)
+    assert Server.requests == 0 and len(searched) == 1
+    assert runner._warm_beside() is None  # once per runner

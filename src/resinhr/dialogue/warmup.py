@@ -77,6 +77,18 @@ def warm_planner(planner: Any, config: ResinConfig) -> float:
     return time.perf_counter() - t
 
 
+def warm_retrieval(planner: Any) -> float:
+    """Load the planner's gesture retrieval (embedding model, library index) with one search, and
+    nothing else: where planning a phrase would ask an LLM server, warming must not send it a
+    request. Returns the seconds it took (0 for a planner without retrieval)."""
+    retriever = getattr(planner, "retriever", None)
+    if retriever is None:
+        return 0.0
+    t = time.perf_counter()
+    retriever.retrieve("Hello, it is nice to see you.", "HAPPY", None, None, 3)
+    return time.perf_counter() - t
+
+
 def warm_up(llm: Any, config: ResinConfig) -> WarmUp | None:
     """Evaluate the static prompt parts on ``llm`` now; None when it keeps no such state."""
     warm = getattr(llm, "warm", None)

@@ -385,18 +385,33 @@ class TurnRunner:
         self._planner_warm = True
         return warm_planner(self.planner, self.config)
 
+    def warm_retrieval(self) -> float:
+        """Load the gesture retrieval only (``dialogue.warmup.warm_retrieval``): no LLM is asked."""
+        from resinhr.dialogue.warmup import warm_retrieval
+
+        self._planner_warm = True
+        return warm_retrieval(self.planner)
+
     def _warm_beside(self) -> threading.Thread | None:
-        """The embedded LLM's first turn in this runner: what ``warm_llm`` and ``warm_planner`` have
-        not done yet is done on a thread of its own while the recording is heard, so that the reply
-        does not begin by faulting in the model and loading the retriever (a fresh
-        ``respond --audio``: 0.86 s to the first token instead of 0.24, 0.4 s to plan the first
-        gesture instead of 0.01). A server keeps its own cache: nothing to do, and no extra call.
-        ``chat`` warms both before the person speaks, ``demo`` the LLM."""
-        if getattr(self.llm, "warm", None) is None or (self._llm_warm and self._planner_warm):
+        """This runner's first turn from a recording: what is not warm yet is warmed on a thread of
+        its own while the recording is heard, so that the reply does not begin by faulting in the
+        model and loading the retriever (a fresh ``respond --audio``: 0.86 s to the embedded model's
+        first token instead of 0.24; 0.4–0.7 s to plan the first gesture instead of 0.01).
+
+        The embedded model: its static prompts (``warm_llm``) and one planned phrase
+        (``warm_planner``). No model: one planned phrase (the offline composer). A server keeps its
+        own cache, and planning a phrase would send it a request, so only the retrieval is loaded
+        (``warm_retrieval``). ``chat`` warms before the person speaks, ``demo`` the LLM."""
+        from resinhr.dialogue.llm import NoLLM
+
+        embedded = getattr(self.llm, "warm", None) is not None
+        steps: list[Callable[[], object]] = []
+        if embedded and not self._llm_warm:
+            steps.append(self.warm_llm)
+        if not self._planner_warm:
+            steps.append(self.warm_planner if embedded or isinstance(self.llm, NoLLM) else self.warm_retrieval)
+        if not steps:
             return None
-        steps = [
-            f for f, done in ((self.warm_llm, self._llm_warm), (self.warm_planner, self._planner_warm)) if not done
-        ]
 
         def warm() -> None:
             t = time.perf_counter()
@@ -406,12 +421,11 @@ class TurnRunner:
             except Exception as e:  # the turn meets (and records) the same fault itself
                 self._stage("warm", "failed", message=f"warming up beside perception failed: {e}")
                 return
-            self._stage(
-                "warm", "done", message="LLM and planner warmed beside perception", ms=(time.perf_counter() - t) * 1000
-            )
+            what = "LLM and planner" if embedded else "gesture planner"
+            self._stage("warm", "done", message=f"{what} warmed beside perception", ms=(time.perf_counter() - t) * 1000)
 
         # marked before the thread starts: a second turn never warms again
-        self._llm_warm = self._planner_warm = True
+        self._llm_warm, self._planner_warm = self._llm_warm or embedded, True
         thread = threading.Thread(target=warm, name="resinhr-warm", daemon=True)
         thread.start()
         return thread
