@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from perception_support import espeak
+from perception_support import espeak, stand_in_turn
 from resinhr.cli.main import main
 from resinhr.core.emotion import Emotion
 from resinhr.core.errors import AudioInputError, InputFileError
@@ -84,25 +84,6 @@ def test_wer() -> None:
     assert parse_label("Fear") is Emotion.FEARFUL and parse_label("DISGUSTED") is Emotion.DISGUSTED
 
 
-def turn(emotion: Emotion, transcript: str, probabilities: dict[str, float] | None = None) -> UserTurn:
-    return UserTurn(
-        transcript=transcript,
-        words=(),
-        language="en",
-        emotion=emotion,
-        emotion_confidence=0.5,
-        valence=0.0,
-        arousal=0.0,
-        duration=1.0,
-        speech_start=0.0,
-        speech_end=1.0,
-        audio_duration=1.0,
-        prosody=None,
-        backend="stand-in",
-        evidence={} if probabilities is None else {"class_probabilities": probabilities},
-    )
-
-
 def test_metrics_on_a_hand_computed_example(tmp_path: Path) -> None:
     """Four files, predictions given: accuracy 2/4, recall HAPPY 1/2, SAD 1/1, ANGRY 0/1 (failed)."""
     items = [
@@ -112,9 +93,9 @@ def test_metrics_on_a_hand_computed_example(tmp_path: Path) -> None:
         Item(tmp_path / "d", Emotion.ANGRY, "dogs are sitting by the door"),
     ]
     answers = {
-        "a": turn(Emotion.HAPPY, "kids are talking by the door"),
-        "b": turn(Emotion.SAD, "dogs are sitting by a door"),
-        "c": turn(Emotion.SAD, "kids talking by the door"),
+        "a": stand_in_turn(Emotion.HAPPY, "kids are talking by the door"),
+        "b": stand_in_turn(Emotion.SAD, "dogs are sitting by a door"),
+        "c": stand_in_turn(Emotion.SAD, "kids talking by the door"),
     }
 
     def perceive(p: Path) -> UserTurn:
@@ -147,10 +128,10 @@ def test_closed_set_scores_the_best_of_the_corpus_classes_and_keeps_the_turns_ow
         Item(tmp_path / "d", Emotion.SAD, None),
     ]
     answers = {
-        "a": turn(Emotion.SURPRISED, "", {"SURPRISED": 0.5, "HAPPY": 0.3, "ANGRY": 0.2}),
-        "b": turn(Emotion.UNKNOWN, "", {"ANGRY": 0.3, "HAPPY": 0.29, "FEARFUL": 0.29, "SURPRISED": 0.12}),
-        "c": turn(Emotion.SAD, "", {"SAD": 0.9, "NEUTRAL": 0.1}),
-        "d": turn(Emotion.NEUTRAL, ""),
+        "a": stand_in_turn(Emotion.SURPRISED, "", {"SURPRISED": 0.5, "HAPPY": 0.3, "ANGRY": 0.2}),
+        "b": stand_in_turn(Emotion.UNKNOWN, "", {"ANGRY": 0.3, "HAPPY": 0.29, "FEARFUL": 0.29, "SURPRISED": 0.12}),
+        "c": stand_in_turn(Emotion.SAD, "", {"SAD": 0.9, "NEUTRAL": 0.1}),
+        "d": stand_in_turn(Emotion.NEUTRAL, ""),
     }
     assert corpus_classes(items) == ("HAPPY", "SAD", "ANGRY")
     assert closed_set(answers["a"], corpus_classes(items)) == "HAPPY"

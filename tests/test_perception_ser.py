@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from perception_support import alsa_clip, espeak
+from perception_support import alsa_clip, espeak, stand_in_turn
 from resinhr.cli.main import main
 from resinhr.core.config import FusionConfig, PerceptionConfig
 from resinhr.core.emotion import Emotion
@@ -328,21 +328,7 @@ def test_online_baseline_per_speaker_in_file_order(tmp_path: Path) -> None:
     def perceive(path: Path, baseline: Counter) -> UserTurn:
         seen.append((baseline.speaker, baseline.n))
         baseline.n += 1
-        return UserTurn(
-            transcript="",
-            words=(),
-            language="en",
-            emotion=Emotion.NEUTRAL,
-            emotion_confidence=0.5,
-            valence=0.0,
-            arousal=0.0,
-            duration=1.0,
-            speech_start=0.0,
-            speech_end=1.0,
-            audio_duration=1.0,
-            prosody=None,
-            backend="stand-in",
-        )
+        return stand_in_turn(Emotion.NEUTRAL)
 
     r = evaluate(items, perceive, Counter)
     assert seen == [("a", 0), ("a", 1), ("b", 0), ("a", 2), ("b", 1)]
