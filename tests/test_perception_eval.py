@@ -204,6 +204,11 @@ def test_eval_ser_cli_on_a_ravdess_style_folder(tmp_path: Path, capsys: pytest.C
     assert d["n"] == 3 and sum(map(sum, d["confusion"])) == 3
     assert 0.0 <= d["wer"] <= 0.8 and d["latency_p50_s"] > 0
     assert {row["label"] for row in d["rows"]} == {"NEUTRAL", "ANGRY", "SAD"}
+    # the actor field names the speaker: the folder can be read with the online baseline as it is
+    assert {row["speaker"] for row in d["rows"]} == {"ravdess-01"} and d["per_corpus"]["ravdess"]["n"] == 3
+    assert main(["eval", "ser", str(tmp_path), "--online-baseline", "--json"]) == 0
+    online = json.loads(capsys.readouterr().out)
+    assert online["online_baseline"] and online["n"] == 3
     assert main(["eval", "ser", str(tmp_path), "--limit", "1"]) == 0
     out = capsys.readouterr().out
     assert "files: 1" in out and "confusion" in out and "WER:" in out

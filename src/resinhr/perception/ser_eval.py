@@ -1,7 +1,8 @@
 """Evaluation of speech emotion recognition on a labelled corpus.
 
 Two layouts are read: a folder of RAVDESS-named files (``03-01-05-02-01-01-12.wav``: modality,
-vocal channel, emotion, intensity, statement, repetition, actor), searched recursively, and a CSV.
+vocal channel, emotion, intensity, statement, repetition, actor; the actor is the speaker),
+searched recursively, and a CSV.
 A CSV whose first row is a header names its columns (``path`` and ``label`` required;
 ``transcript``, ``speaker`` and ``corpus`` optional, in any order); without a header the columns are
 positional, ``path,label[,transcript]``. Relative paths are relative to the CSV.
@@ -165,7 +166,9 @@ def collect(source: str | Path) -> list[Item]:
             continue
         if r.modality == 2:
             continue  # video only: no sound
-        items.append(Item(f, r.emotion, r.text if r.vocal_channel == 1 else None))
+        # the actor is in the name: a folder can be read with the online speaker baseline as it is
+        text = r.text if r.vocal_channel == 1 else None
+        items.append(Item(f, r.emotion, text, speaker=f"ravdess-{r.actor:02d}", corpus="ravdess"))
     if not items:
         csvs = sorted(p.glob("*.csv"))
         if len(csvs) == 1:
