@@ -184,7 +184,7 @@ def test_csv_corpus(tmp_path: Path) -> None:
         collect(tmp_path / "bad.csv")
     (tmp_path / "d").mkdir()
     (tmp_path / "d" / "x.wav").write_bytes(b"")
-    with pytest.raises(InputFileError, match="no RAVDESS-named audio"):
+    with pytest.raises(InputFileError, match="no RAVDESS- or CREMA-D-named audio"):
         collect(tmp_path / "d")
     with pytest.raises(InputFileError, match="does not exist"):
         collect(tmp_path / "nope")

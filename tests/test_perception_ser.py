@@ -24,7 +24,15 @@ from resinhr.perception.baseline import (
     population_zscores,
 )
 from resinhr.perception.fusion import TextTrust, fuse_spoken, text_trust
-from resinhr.perception.ser_eval import Item, class_metrics, collect, evaluate, ordering
+from resinhr.perception.ser_eval import (
+    CREMA_SENTENCES,
+    Item,
+    class_metrics,
+    collect,
+    evaluate,
+    ordering,
+    parse_crema_name,
+)
 from resinhr.perception.ser_train import Corpus, fit, leave_one_speaker_out
 from resinhr.perception.text_affect import analyze_text
 from resinhr.perception.voice import FEATURES, measure_voice, syllable_nuclei
@@ -361,6 +369,47 @@ def test_ser_train_and_eval_end_to_end(tmp_path: Path, capsys: pytest.CaptureFix
     assert d["online_baseline"] and set(d["per_speaker"]) == {"en-us", "en-gb"}
     assert d["uar"] >= 0.75 and d["arousal_ordering"] >= 0.75
     assert d["rows"][0]["text_reliability"] is not None
+
+
+@pytest.mark.slow
+def test_ser_train_on_a_crema_d_folder_as_cloned(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """CREMA-D's own file names are the labels: the folder trains and evaluates with no CSV, each
+    actor a speaker and each sentence the reference transcript."""
+    audio = tmp_path / "CREMA-D" / "AudioWAV"
+    audio.mkdir(parents=True)
+    for actor, voice in (("1001", "en-us"), ("1002", "en-gb")):
+        for code in ("DFA", "IEO", "TSI"):
+            for emo, pitch, speed in (("ANG", 85, 230), ("SAD", 15, 110)):
+                espeak(
+                    CREMA_SENTENCES[code], audio / f"{actor}_{code}_{emo}_XX.wav", pitch=pitch, speed=speed, voice=voice
+                )
+    model = tmp_path / "cremad.json"
+    assert main(["ser", "train", str(tmp_path / "CREMA-D"), "--out", str(model)]) == 0
+    out = capsys.readouterr().out
+    assert "leave-one-speaker-out over 2 speakers, 12 clips" in out and "held out crema-d-1001" in out
+    assert json.loads(model.read_text())["classes"] == ["ANGRY", "SAD"]
+    assert main(["eval", "ser", str(audio), "--online-baseline", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert set(d["per_speaker"]) == {"crema-d-1001", "crema-d-1002"} and set(d["per_corpus"]) == {"crema-d"}
+    assert d["classes"] == ["SAD", "ANGRY"] and d["wer"] is not None
+    assert {r["reference"] for r in d["rows"]} == {CREMA_SENTENCES[c] for c in ("DFA", "IEO", "TSI")}
+
+
+def test_crema_d_names_and_a_clone_without_its_audio(tmp_path: Path) -> None:
+    c = parse_crema_name("AudioWAV/1091_WSI_HAP_HI.wav")
+    assert (c.actor, c.sentence, c.emotion, c.level) == (1091, "WSI", Emotion.HAPPY, "HI")
+    assert c.text == "We'll stop in a couple of minutes"
+    for bad in ("1001_DFA_BOR_XX.wav", "1001_XYZ_ANG_XX.wav", "101_DFA_ANG_XX.wav", "1001_DFA_ANG.wav"):
+        with pytest.raises(ValueError, match="not a CREMA-D name"):
+            parse_crema_name(bad)
+    # cloned without `git lfs pull`: pointer files where the audio should be, refused in one line
+    clone = tmp_path / "AudioWAV"
+    clone.mkdir()
+    for name in ("1001_DFA_ANG_XX.wav", "1001_DFA_NEU_XX.wav"):
+        (clone / name).write_text("version https://git-lfs.github.com/spec/v1\noid sha256:c6f9\nsize 72862\n")
+    with pytest.raises(InputFileError, match="2 of 2 audio files are Git LFS pointers") as e:
+        collect(clone)
+    assert "git lfs pull" in e.value.hint
 
 
 def test_online_baseline_needs_speakers(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -75,7 +75,9 @@ def _emit(turn: UserTurn, as_json: bool) -> None:
 def eval_ser_command(
     corpus: Annotated[
         Path,
-        typer.Argument(help="RAVDESS-style folder, or a CSV (header path,label,transcript,speaker,corpus)"),
+        typer.Argument(
+            help="folder of RAVDESS- or CREMA-D-named clips, or a CSV (header path,label,transcript,speaker,corpus)"
+        ),
     ],
     as_json: JsonOpt = False,
     limit: Annotated[int | None, typer.Option("--limit", min=1, help="evaluate only the first N files")] = None,
@@ -135,7 +137,10 @@ ser_app = typer.Typer(name="ser", help="Speech emotion recognition models.", no_
 @ser_app.command("train")
 def ser_train_command(
     corpus: Annotated[
-        Path, typer.Argument(help="CSV with a header path,label[,speaker,corpus,transcript], or a RAVDESS folder")
+        Path,
+        typer.Argument(
+            help="CSV with a header path,label[,speaker,corpus,transcript], or a folder of RAVDESS- or CREMA-D-named clips"
+        ),
     ],
     out: Annotated[Path, typer.Option("--out", help="where to write the model (JSON coefficients)")],
     normalisation: Annotated[

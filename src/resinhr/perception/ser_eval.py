@@ -1,8 +1,9 @@
 """Evaluation of speech emotion recognition on a labelled corpus.
 
-Two layouts are read: a folder of RAVDESS-named files (``03-01-05-02-01-01-12.wav``: modality,
-vocal channel, emotion, intensity, statement, repetition, actor; the actor is the speaker),
-searched recursively, and a CSV.
+Two layouts are read: a folder searched recursively for RAVDESS-named files
+(``03-01-05-02-01-01-12.wav``: modality, vocal channel, emotion, intensity, statement, repetition,
+actor) and CREMA-D-named ones (``1001_DFA_ANG_XX.wav``: actor, sentence, emotion, level), each
+actor a speaker and each sentence its reference transcript; and a CSV.
 A CSV whose first row is a header names its columns (``path`` and ``label`` required;
 ``transcript``, ``speaker`` and ``corpus`` optional, in any order); without a header the columns are
 positional, ``path,label[,transcript]``. Relative paths are relative to the CSV.
@@ -133,6 +134,53 @@ def parse_label(label: str) -> Emotion:
     return _ALIASES[key]
 
 
+#: CREMA-D's twelve sentences by the code in its file names (Cao et al. 2014; the corpus's README)
+CREMA_SENTENCES = {
+    "IEO": "It's eleven o'clock",
+    "TIE": "That is exactly what happened",
+    "IOM": "I'm on my way to the meeting",
+    "IWW": "I wonder what this is about",
+    "TAI": "The airplane is almost full",
+    "MTI": "Maybe tomorrow it will be cold",
+    "IWL": "I would like a new alarm clock",
+    "ITH": "I think I have a doctor's appointment",
+    "DFA": "Don't forget a jacket",
+    "ITS": "I think I've seen this before",
+    "TSI": "The surface is slick",
+    "WSI": "We'll stop in a couple of minutes",
+}
+CREMA_EMOTIONS = {
+    "ANG": Emotion.ANGRY,
+    "DIS": Emotion.DISGUSTED,
+    "FEA": Emotion.FEARFUL,
+    "HAP": Emotion.HAPPY,
+    "NEU": Emotion.NEUTRAL,
+    "SAD": Emotion.SAD,
+}
+_CREMA_NAME = re.compile(r"^(\d{4})_([A-Z]{3})_([A-Z]{3})_(LO|MD|HI|XX|X)$")
+
+
+@dataclass(frozen=True)
+class CremaName:
+    actor: int
+    sentence: str  # the code, e.g. DFA
+    emotion: Emotion
+    level: str  # LO, MD, HI, or XX (unspecified)
+
+    @property
+    def text(self) -> str:
+        return CREMA_SENTENCES[self.sentence]
+
+
+def parse_crema_name(name: str) -> CremaName:
+    """Parse a CREMA-D file name (``1001_DFA_ANG_XX.wav``); ValueError if it is not one."""
+    stem = Path(name).stem
+    m = _CREMA_NAME.match(stem)
+    if not m or m.group(2) not in CREMA_SENTENCES or m.group(3) not in CREMA_EMOTIONS:
+        raise ValueError(f"{name!r} is not a CREMA-D name (e.g. 1001_DFA_ANG_XX: actor, sentence, emotion, level)")
+    return CremaName(int(m.group(1)), m.group(2), CREMA_EMOTIONS[m.group(3)], m.group(4))
+
+
 @dataclass(frozen=True)
 class Item:
     path: Path
@@ -148,36 +196,71 @@ LOW_AROUSAL = ("SAD", "NEUTRAL")
 
 
 def collect(source: str | Path) -> list[Item]:
-    """Items of a RAVDESS-style folder or a ``path,label[,transcript]`` CSV."""
+    """Items of a folder of RAVDESS- or CREMA-D-named audio, or of a ``path,label[,transcript]`` CSV."""
     p = Path(source)
     if not p.exists():
-        raise InputFileError(f"{p} does not exist", "give a RAVDESS-style folder or a CSV of path,label")
-    if p.is_file():
-        return _collect_csv(p)
+        raise InputFileError(f"{p} does not exist", "give a RAVDESS- or CREMA-D-named folder or a CSV of path,label")
+    items = _collect_csv(p) if p.is_file() else _collect_folder(p)
+    _refuse_lfs_pointers(items, p)
+    return items
+
+
+def _named_item(f: Path) -> Item | None:
+    """The item a RAVDESS or CREMA-D file name describes (the actor as the speaker, so a folder can
+    be read with the online speaker baseline as it is); None for a RAVDESS video-only file."""
+    try:
+        r = parse_ravdess_name(f.name)
+    except ValueError:
+        c = parse_crema_name(f.name)  # ValueError: neither
+        return Item(f, c.emotion, c.text, speaker=f"crema-d-{c.actor}", corpus="crema-d")
+    if r.modality == 2:
+        return None  # video only: no sound
+    text = r.text if r.vocal_channel == 1 else None
+    return Item(f, r.emotion, text, speaker=f"ravdess-{r.actor:02d}", corpus="ravdess")
+
+
+def _collect_folder(p: Path) -> list[Item]:
     items = []
     skipped = 0
     for f in sorted(p.rglob("*")):
         if f.suffix.lower() not in _AUDIO_EXT or not f.is_file():
             continue
         try:
-            r = parse_ravdess_name(f.name)
+            item = _named_item(f)
         except ValueError:
             skipped += 1
             continue
-        if r.modality == 2:
-            continue  # video only: no sound
-        # the actor is in the name: a folder can be read with the online speaker baseline as it is
-        text = r.text if r.vocal_channel == 1 else None
-        items.append(Item(f, r.emotion, text, speaker=f"ravdess-{r.actor:02d}", corpus="ravdess"))
+        if item is not None:
+            items.append(item)
     if not items:
         csvs = sorted(p.glob("*.csv"))
         if len(csvs) == 1:
             return _collect_csv(csvs[0])
         raise InputFileError(
-            f"{p} holds no RAVDESS-named audio ({skipped} other audio files)",
-            "name files like 03-01-05-02-01-01-12.wav or give a CSV of path,label",
+            f"{p} holds no RAVDESS- or CREMA-D-named audio ({skipped} other audio files)",
+            "name files like 03-01-05-02-01-01-12.wav or 1001_DFA_ANG_XX.wav, or give a CSV of path,label",
         )
     return items
+
+
+_LFS_POINTER = b"version https://git-lfs.github.com/spec/"
+
+
+def _refuse_lfs_pointers(items: list[Item], source: Path) -> None:
+    """A corpus cloned without its Git LFS objects (CREMA-D's audio) holds pointer files where the
+    audio should be: say so once, instead of a decoding error for every clip."""
+    pointers = 0
+    for item in items:
+        try:
+            if item.path.stat().st_size < 512 and item.path.read_bytes().startswith(_LFS_POINTER):
+                pointers += 1
+        except OSError:
+            continue  # a file that is not there is reported when it is read
+    if pointers:
+        raise InputFileError(
+            f"{source}: {pointers} of {len(items)} audio files are Git LFS pointers, not audio",
+            'fetch the audio first: git lfs pull --include "AudioWAV/*" in the clone',
+        )
 
 
 def _collect_csv(path: Path) -> list[Item]:
