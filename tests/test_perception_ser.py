@@ -410,6 +410,18 @@ def test_crema_d_names_and_a_clone_without_its_audio(tmp_path: Path) -> None:
     with pytest.raises(InputFileError, match="2 of 2 audio files are Git LFS pointers") as e:
         collect(clone)
     assert "git lfs pull" in e.value.hint
+    # a clone with its WAV pulled and its MP3 left as pointers: each clip once, as the WAV
+    root = tmp_path / "CREMA-D"
+    (root / "AudioWAV").mkdir(parents=True)
+    (root / "AudioMP3").mkdir()
+    for name in ("1001_DFA_ANG_XX", "1001_DFA_NEU_XX"):
+        (root / "AudioWAV" / f"{name}.wav").write_bytes(b"RIFF" + bytes(600))
+        (root / "AudioMP3" / f"{name}.mp3").write_text("version https://git-lfs.github.com/spec/v1\nsize 9\n")
+    items = collect(root)
+    assert [i.path.relative_to(root).as_posix() for i in items] == [
+        "AudioWAV/1001_DFA_ANG_XX.wav",
+        "AudioWAV/1001_DFA_NEU_XX.wav",
+    ]
 
 
 def test_online_baseline_needs_speakers(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

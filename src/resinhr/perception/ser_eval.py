@@ -220,11 +220,16 @@ def _named_item(f: Path) -> Item | None:
 
 
 def _collect_folder(p: Path) -> list[Item]:
-    items = []
+    # one clip may be there in several formats (a CREMA-D clone has AudioWAV/ and AudioMP3/, the
+    # formats not pulled from LFS as pointer files): each name counts once, real audio first, WAV first
+    by_name: dict[str, list[Path]] = {}
     skipped = 0
     for f in sorted(p.rglob("*")):
-        if f.suffix.lower() not in _AUDIO_EXT or not f.is_file():
-            continue
+        if f.suffix.lower() in _AUDIO_EXT and f.is_file():
+            by_name.setdefault(f.stem, []).append(f)
+    items = []
+    for files in by_name.values():
+        f = min(files, key=lambda g: (_is_lfs_pointer(g), _AUDIO_PREFERENCE.index(g.suffix.lower())))
         try:
             item = _named_item(f)
         except ValueError:
@@ -244,21 +249,24 @@ def _collect_folder(p: Path) -> list[Item]:
 
 
 _LFS_POINTER = b"version https://git-lfs.github.com/spec/"
+_AUDIO_PREFERENCE = (".wav", ".flac", ".ogg", ".mp3", ".m4a")
+
+
+def _is_lfs_pointer(path: Path) -> bool:
+    try:
+        return path.stat().st_size < 512 and path.read_bytes().startswith(_LFS_POINTER)
+    except OSError:
+        return False  # a file that is not there is reported when it is read
 
 
 def _refuse_lfs_pointers(items: list[Item], source: Path) -> None:
     """A corpus cloned without its Git LFS objects (CREMA-D's audio) holds pointer files where the
     audio should be: say so once, instead of a decoding error for every clip."""
-    pointers = 0
-    for item in items:
-        try:
-            if item.path.stat().st_size < 512 and item.path.read_bytes().startswith(_LFS_POINTER):
-                pointers += 1
-        except OSError:
-            continue  # a file that is not there is reported when it is read
+    pointers = [item.path for item in items if _is_lfs_pointer(item.path)]
     if pointers:
         raise InputFileError(
-            f"{source}: {pointers} of {len(items)} audio files are Git LFS pointers, not audio",
+            f"{source}: {len(pointers)} of {len(items)} audio files are Git LFS pointers, not audio "
+            f"(e.g. {pointers[0]})",
             'fetch the audio first: git lfs pull --include "AudioWAV/*" in the clone',
         )
 
