@@ -199,8 +199,10 @@ def read_all(
 
 def _line(d: dict[str, Any]) -> str:
     recall = [v for v in d["recall"].values() if v is not None]
+    ci = d.get("uar_95ci")
     return (
-        f"UAR {d['uar']:.3f}  accuracy {d['accuracy']:.3f}  macro-F1 {d['macro_f1']:.3f}  "
+        f"UAR {d['uar']:.3f}" + (f" (95% CI {ci[0]:.3f}-{ci[1]:.3f})" if ci else "") + "  "
+        f"accuracy {d['accuracy']:.3f}  macro-F1 {d['macro_f1']:.3f}  "
         f"arousal ordering {d['arousal_ordering']:.3f}  valence ordering {d['valence_ordering']:.3f}  "
         f"min recall {min(recall):.2f}"
     )

@@ -22,6 +22,7 @@ from resinhr.perception.ser_eval import (
     parse_classes,
     parse_label,
     parse_ravdess_name,
+    uar_interval,
     wer,
     word_errors,
 )
@@ -152,6 +153,20 @@ def test_closed_set_scores_the_best_of_the_corpus_classes_and_keeps_the_turns_ow
     assert [r["predicted"] for r in own.rows] == [r["open_predicted"] for r in own.rows]
     assert own.metrics()["uar"] == pytest.approx(1 / 6) and own.to_dict()["classes"] is None
     assert "decided among" not in format_report(own)
+
+
+def test_uar_interval_narrows_with_the_corpus_and_holds_the_estimate() -> None:
+    truth = ["HAPPY"] * 10 + ["SAD"] * 10
+    assert uar_interval(truth, truth) == (1.0, 1.0)
+    assert uar_interval(truth, ["ANGRY"] * 20) == (0.0, 0.0)
+    # HAPPY 6/10 right, SAD 8/10: UAR 0.7
+    half = ["HAPPY"] * 6 + ["SAD"] * 4 + ["SAD"] * 8 + ["HAPPY"] * 2
+    small = uar_interval(truth, half)
+    large = uar_interval(truth * 10, half * 10)
+    assert small is not None and large is not None
+    assert small[0] < 0.7 < small[1] and large[0] < 0.7 < large[1]
+    assert (large[1] - large[0]) < 0.45 * (small[1] - small[0])  # about 1/sqrt(10) as wide
+    assert uar_interval(["SAD"], ["SAD"]) is None
 
 
 def test_parse_classes() -> None:

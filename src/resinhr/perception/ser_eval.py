@@ -369,6 +369,32 @@ def class_metrics(truth: list[str], predicted: list[str]) -> dict[str, Any]:
     }
 
 
+def uar_interval(
+    truth: list[str], predicted: list[str], level: float = 0.95, resamples: int = 1000, seed: int = 0
+) -> tuple[float, float] | None:
+    """Percentile bootstrap interval of the UAR, clips resampled with replacement (a class that a
+    resample happens to miss is left out of that resample's mean). None for fewer than 2 clips.
+
+    A corpus of a few hundred clips pins its UAR down to about ±0.07 (208 EmoDB clips: 0.47–0.61
+    around 0.54): a difference between two settings smaller than that is not shown by one corpus."""
+    import numpy as np
+
+    n = len(truth)
+    if n < 2:
+        return None
+    classes = sorted(set(truth))
+    t = np.array([classes.index(x) for x in truth])
+    hit = np.array([a == b for a, b in zip(truth, predicted, strict=True)])
+    idx = np.random.default_rng(seed).integers(0, n, (resamples, n))
+    onehot = t[idx][..., None] == np.arange(len(classes))  # (resamples, n, classes)
+    support = onehot.sum(axis=1)
+    correct = (onehot & hit[idx][..., None]).sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        uar = np.nanmean(np.where(support > 0, correct / support, np.nan), axis=1)
+    lo, hi = np.percentile(uar, [50 * (1 - level), 50 * (1 + level)])
+    return float(lo), float(hi)
+
+
 def ordering(rows: list[dict[str, Any]], key: str, high: tuple[str, ...], low: tuple[str, ...]) -> float | None:
     """Share of (high, low) pairs whose ``key`` is ordered high > low; ties count half (an AUC)."""
     hi = [r[key] for r in rows if r["label"] in high and r.get(key) is not None]
@@ -474,6 +500,7 @@ class Report:
             "classes": None if self.classes is None else list(self.classes),
             "accuracy": self.accuracy,
             "uar": m["uar"],
+            "uar_95ci": uar_interval([r["label"] for r in self.rows], [r["predicted"] for r in self.rows]),
             "macro_f1": m["macro_f1"],
             "arousal_ordering": self.arousal_ordering,
             "valence_ordering": self.valence_ordering,
@@ -573,8 +600,10 @@ def format_report(report: Report) -> str:
     if report.classes is not None:
         lines.append(f"decided among the {len(report.classes)} classes {', '.join(report.classes)} (forced choice)")
     m = report.metrics()
+    ci = uar_interval([r["label"] for r in report.rows], [r["predicted"] for r in report.rows])
+    ci_text = f" (95% CI {ci[0]:.3f}-{ci[1]:.3f}, clips resampled)" if ci else ""
     lines.append(
-        f"accuracy: {_f(report.accuracy)}   UAR: {_f(m['uar'])}   macro-F1: {_f(m['macro_f1'])}   "
+        f"accuracy: {_f(report.accuracy)}   UAR: {_f(m['uar'])}{ci_text}   macro-F1: {_f(m['macro_f1'])}   "
         f"arousal ordering: {_f(report.arousal_ordering)}   valence ordering: {_f(report.valence_ordering)}"
     )
     if report.classes is not None:
