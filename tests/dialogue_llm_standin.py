@@ -35,6 +35,11 @@ HEAD_GESTURE: dict[str, Any] = {
 }
 
 
+def gesture_step(motion: dict[str, Any] = HEAD_GESTURE, **step: Any) -> dict[str, Any]:
+    """One scripted gesture answer: ``motion`` as the LLM's keyframes (``step`` adds ``delay``, ...)."""
+    return {"content": json.dumps(motion), **step}
+
+
 class ScriptedLLMServer:
     def __init__(self) -> None:
         self.reply_script: deque[dict[str, Any]] = deque()
@@ -88,7 +93,7 @@ class ScriptedLLMServer:
         ``chunk_delay``), then ``motion`` as every phrase's gesture."""
         self.reply_script.append({"content": json.dumps({"segments": segments}), **reply_step})
         for _ in segments:
-            self.gesture_script.append({"content": json.dumps(motion)})
+            self.gesture_script.append(gesture_step(motion))
 
     def gesture_requests(self) -> list[dict[str, Any]]:
         return [r for r in self.requests if "co-speech gestures" in r["messages"][0]["content"]]

@@ -7,21 +7,14 @@ import json
 import sqlite3
 from pathlib import Path
 
+from dialogue_llm_standin import gesture_step
 from resinhr.cli.main import main
 from resinhr.core.speech import Emotion
 from resinhr.dialogue.types import Reply, ReplySegment
 from resinhr.pipeline.output_checks import emotion_flags, off_topic_flag, output_flags
 from resinhr.speech.prosody import prosody_for
 
-MOTION = {
-    "content": json.dumps(
-        {
-            "names": ["HeadPitch", "HeadYaw"],
-            "times": [[0.5, 1.0, 1.5], [0.7, 1.5]],
-            "keys": [[-0.1, 0.1, 0.0], [0.2, 0.0]],
-        }
-    )
-}
+MOTION = gesture_step()
 
 
 def _reply(text: str, emotion: str, valence: int, arousal: int) -> dict:

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 from rich.console import Console
 
+from dialogue_llm_standin import gesture_step
 from resinhr.cli.main import main
 from resinhr.cli.progress import TurnProgress
 from resinhr.pipeline.stages import StageEvent
@@ -166,15 +167,7 @@ def test_a_progress_event_updates_the_running_spinner_and_prints_nothing() -> No
     assert buf.getvalue().splitlines() == ["[0] planned “Hi.” : gesture from llm"]
 
 
-MOTION = {
-    "content": json.dumps(
-        {
-            "names": ["HeadPitch", "HeadYaw"],
-            "times": [[0.5, 1.0, 1.5], [0.7, 1.5]],
-            "keys": [[-0.1, 0.1, 0.0], [0.2, 0.0]],
-        }
-    )
-}
+MOTION = gesture_step()
 
 
 def test_respond_text_says_what_was_heard_before_the_reply(tmp_path: Path, monkeypatch, capsys) -> None:  # type: ignore[no-untyped-def]

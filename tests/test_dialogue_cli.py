@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from dialogue_llm_standin import ScriptedLLMServer
+from dialogue_llm_standin import HEAD_GESTURE, ScriptedLLMServer
 from resinhr.cli.main import main
 
 ALSA = Path("/usr/share/sounds/alsa/Front_Center.wav")
@@ -39,13 +39,7 @@ def reply(text, emo="HAPPY", v=6, a=4):
 
 
 def motion():
-    return json.dumps(
-        {
-            "names": ["HeadPitch", "HeadYaw"],
-            "times": [[0.6, 1.2, 1.8], [0.9, 1.8]],
-            "keys": [[-0.1, 0.05, -0.05], [0.15, 0.0]],
-        }
-    )
+    return json.dumps(HEAD_GESTURE)
 
 
 def test_reply_over_http_writes_plan_and_motion(server, tmp_path, capsys):

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from dialogue_llm_standin import gesture_step
 from resinhr.cli.main import main
 from resinhr.speech import make_tts, prosody_for
 from resinhr.speech.wav import write_wav
@@ -42,15 +43,7 @@ def reply(text: str, emotion: str = "HAPPY", valence: int = 6, arousal: int = 4)
     }
 
 
-MOTION = {
-    "content": json.dumps(
-        {
-            "names": ["HeadPitch", "HeadYaw"],
-            "times": [[0.5, 1.0, 1.5], [0.7, 1.5]],
-            "keys": [[-0.15, 0.05, -0.05], [0.3, 0.0]],
-        }
-    )
-}
+MOTION = gesture_step()
 
 
 def test_a_recorded_conversation_is_answered_turn_by_turn_with_memory(llm_turn_env, tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]

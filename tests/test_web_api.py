@@ -528,32 +528,12 @@ def test_a_bug_is_a_500_json_error_and_the_next_request_is_served(studio, monkey
 
 
 def test_a_users_line_answered_by_an_llm(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
-    from dialogue_llm_standin import ScriptedLLMServer
+    from dialogue_llm_standin import HAPPY_SEGMENTS, ScriptedLLMServer
 
     monkeypatch.setenv("DASHSCOPE_API_KEY", "sk-test")
     server = ScriptedLLMServer()
     try:
-        segs = [
-            {
-                "text": "That is fantastic news!",
-                "emotion": "HAPPY",
-                "emotion_words": ["fantastic"],
-                "valence": 7,
-                "arousal": 6,
-            }
-        ]
-        server.reply_script.append({"content": json.dumps({"segments": segs})})
-        server.gesture_script.append(
-            {
-                "content": json.dumps(
-                    {
-                        "names": ["HeadPitch", "HeadYaw"],
-                        "times": [[0.5, 1.0, 1.5], [0.7, 1.5]],
-                        "keys": [[-0.15, 0.05, -0.05], [0.3, 0.0]],
-                    }
-                )
-            }
-        )
+        server.script_turn(HAPPY_SEGMENTS[:1])  # "That is fantastic news!" and a head gesture
         llm = {"base_url": server.base_url, "deadline_s": 5.0}
         with make_client(tmp_path, llm=llm, dialogue={"duration_tolerance": 1.5}) as client:
             _, events, end = run_job(client, "/api/turns", {"mode": "text", "text": "I got the job!", "llm": "openai"})
