@@ -129,20 +129,16 @@ def embedded(runs: int) -> None:
         f"{'decode tokens/s (128 tokens, free text)':<48} median {statistics.median(rates):7.1f}  "
         f"(runs {', '.join(f'{x:.0f}' for x in rates)}); first token median {statistics.median(ttft) * 1000:.0f} ms"
     )
-    turn = UserTurn(
-        transcript="I finally passed my driving test!",
-        words=(),
-        language="en",
-        emotion=TurnEmotion.HAPPY,
-        emotion_confidence=0.8,
-        valence=7.0,
-        arousal=6.0,
-        duration=1.8,
-        speech_start=0.1,
-        speech_end=1.9,
-        audio_duration=2.0,
-        prosody=None,
+    turn = UserTurn.stated(
+        "I finally passed my driving test!",
+        TurnEmotion.HAPPY,
+        7.0,
+        6.0,
+        confidence=0.8,
         backend="bench",
+        speech_start=0.1,
+        duration=1.8,
+        audio_duration=2.0,
     )
     retriever = make_retriever("lexical")
     firsts, totals, modes, sources, ok = [], [], [], [], 0

@@ -45,20 +45,16 @@ LINES = [
 
 
 def turn(text: str, emotion: Emotion, valence: float, arousal: float) -> UserTurn:
-    return UserTurn(
-        transcript=text,
-        words=(),
-        language="en",
-        emotion=emotion,
-        emotion_confidence=0.8,
-        valence=valence,
-        arousal=arousal,
-        duration=2.5,
-        speech_start=0.2,
-        speech_end=2.7,
-        audio_duration=3.0,
-        prosody=None,
+    return UserTurn.stated(
+        text,
+        emotion,
+        valence,
+        arousal,
+        confidence=0.8,
         backend="bench",
+        speech_start=0.2,
+        duration=2.5,
+        audio_duration=3.0,
     )
 
 

@@ -85,20 +85,8 @@ def turns(llm: LlamaCppLLM, cfg, n: int, cached: bool) -> dict[str, list[float]]
     out: dict[str, list[float]] = {"first": [], "total": [], "evaluated": [], "reused": [], "reply_ttft": []}
     for k in range(n):
         text, emo, val, aro = LINES[k % len(LINES)]
-        turn = UserTurn(
-            transcript=text,
-            words=(),
-            language="en",
-            emotion=emo,
-            emotion_confidence=0.8,
-            valence=val,
-            arousal=aro,
-            duration=1.8,
-            speech_start=0.1,
-            speech_end=1.9,
-            audio_duration=2.0,
-            prosody=None,
-            backend="bench",
+        turn = UserTurn.stated(
+            text, emo, val, aro, confidence=0.8, backend="bench", speech_start=0.1, duration=1.8, audio_duration=2.0
         )
         try:
             plan = plan_turn_sync(turn, None, cfg, llm=llm, retriever=retriever)

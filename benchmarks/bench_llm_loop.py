@@ -37,20 +37,16 @@ from resinhr.dialogue.reply import reply_messages
 from resinhr.pipeline import TurnRunner
 from resinhr.robot.protocol import MotionProgress
 
-USER = UserTurn(
-    transcript="I finally passed my driving test today. I am so happy.",
-    words=(),
-    language="en",
-    emotion=Emotion.HAPPY,
-    emotion_confidence=0.8,
-    valence=6.0,
-    arousal=5.0,
-    duration=2.7,
-    speech_start=0.2,
-    speech_end=2.9,
-    audio_duration=3.0,
-    prosody=None,
+USER = UserTurn.stated(
+    "I finally passed my driving test today. I am so happy.",
+    Emotion.HAPPY,
+    6.0,
+    5.0,
+    confidence=0.8,
     backend="bench",
+    speech_start=0.2,
+    duration=2.7,
+    audio_duration=3.0,
 )
 
 

@@ -18,9 +18,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from resinhr.core.emotion import Emotion
-from resinhr.core.turn import UserTurn
-
 ALSA_DIR = Path("/usr/share/sounds/alsa")
 ALSA_CLIPS = {
     "Front_Center": "front center",
@@ -108,24 +105,3 @@ def energy_span(x: np.ndarray, rate: int, floor_db: float = -40.0) -> tuple[floa
     db = 10 * np.log10(np.mean(frames**2, axis=1) + 1e-12)
     on = np.nonzero(db > db.max() + floor_db)[0]
     return on[0] * n / rate, (on[-1] + 1) * n / rate
-
-
-def stand_in_turn(emotion: Emotion, transcript: str = "", probabilities: dict[str, float] | None = None) -> UserTurn:
-    """A perceiver's answer without a perceiver: ``emotion`` at confidence 0.5, and the class
-    probabilities (``evidence.class_probabilities``) where given."""
-    return UserTurn(
-        transcript=transcript,
-        words=(),
-        language="en",
-        emotion=emotion,
-        emotion_confidence=0.5,
-        valence=0.0,
-        arousal=0.0,
-        duration=1.0,
-        speech_start=0.0,
-        speech_end=1.0,
-        audio_duration=1.0,
-        prosody=None,
-        backend="stand-in",
-        evidence={} if probabilities is None else {"class_probabilities": probabilities},
-    )

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from perception_support import espeak, stand_in_turn
+from dialogue_support import heard
+from perception_support import espeak
 from resinhr.cli.main import main
 from resinhr.core.emotion import Emotion
 from resinhr.core.errors import AudioInputError, InputFileError
@@ -94,9 +95,9 @@ def test_metrics_on_a_hand_computed_example(tmp_path: Path) -> None:
         Item(tmp_path / "d", Emotion.ANGRY, "dogs are sitting by the door"),
     ]
     answers = {
-        "a": stand_in_turn(Emotion.HAPPY, "kids are talking by the door"),
-        "b": stand_in_turn(Emotion.SAD, "dogs are sitting by a door"),
-        "c": stand_in_turn(Emotion.SAD, "kids talking by the door"),
+        "a": heard("kids are talking by the door", Emotion.HAPPY),
+        "b": heard("dogs are sitting by a door", Emotion.SAD),
+        "c": heard("kids talking by the door", Emotion.SAD),
     }
 
     def perceive(p: Path) -> UserTurn:
@@ -129,10 +130,16 @@ def test_closed_set_scores_the_best_of_the_corpus_classes_and_keeps_the_turns_ow
         Item(tmp_path / "d", Emotion.SAD, None),
     ]
     answers = {
-        "a": stand_in_turn(Emotion.SURPRISED, "", {"SURPRISED": 0.5, "HAPPY": 0.3, "ANGRY": 0.2}),
-        "b": stand_in_turn(Emotion.UNKNOWN, "", {"ANGRY": 0.3, "HAPPY": 0.29, "FEARFUL": 0.29, "SURPRISED": 0.12}),
-        "c": stand_in_turn(Emotion.SAD, "", {"SAD": 0.9, "NEUTRAL": 0.1}),
-        "d": stand_in_turn(Emotion.NEUTRAL, ""),
+        "a": heard(
+            "", Emotion.SURPRISED, evidence={"class_probabilities": {"SURPRISED": 0.5, "HAPPY": 0.3, "ANGRY": 0.2}}
+        ),
+        "b": heard(
+            "",
+            Emotion.UNKNOWN,
+            evidence={"class_probabilities": {"ANGRY": 0.3, "HAPPY": 0.29, "FEARFUL": 0.29, "SURPRISED": 0.12}},
+        ),
+        "c": heard("", Emotion.SAD, evidence={"class_probabilities": {"SAD": 0.9, "NEUTRAL": 0.1}}),
+        "d": heard("", Emotion.NEUTRAL),
     }
     assert corpus_classes(items) == ("HAPPY", "SAD", "ANGRY")
     assert closed_set(answers["a"], corpus_classes(items)) == "HAPPY"

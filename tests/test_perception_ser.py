@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from perception_support import alsa_clip, espeak, stand_in_turn
+from dialogue_support import heard
+from perception_support import alsa_clip, espeak
 from resinhr.cli.main import main
 from resinhr.core.config import FusionConfig, PerceptionConfig
 from resinhr.core.emotion import Emotion
@@ -336,7 +337,7 @@ def test_online_baseline_per_speaker_in_file_order(tmp_path: Path) -> None:
     def perceive(path: Path, baseline: Counter) -> UserTurn:
         seen.append((baseline.speaker, baseline.n))
         baseline.n += 1
-        return stand_in_turn(Emotion.NEUTRAL)
+        return heard("", Emotion.NEUTRAL)
 
     r = evaluate(items, perceive, Counter)
     assert seen == [("a", 0), ("a", 1), ("b", 0), ("a", 2), ("b", 1)]

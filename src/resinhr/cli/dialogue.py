@@ -205,20 +205,16 @@ def sample_messages(name: str, config: ResinConfig) -> list[dict[str, str]]:
     from resinhr.dialogue.types import ReplySegment
     from resinhr.speech.prosody import prosody_for
 
-    turn = UserTurn(
-        transcript="Kids are talking by the door.",
-        words=(),
-        language="en",
-        emotion=TurnEmotion.NEUTRAL,
-        emotion_confidence=0.6,
-        valence=0.5,
-        arousal=-1.0,
-        duration=1.6,
-        speech_start=0.2,
-        speech_end=1.8,
-        audio_duration=2.0,
-        prosody=None,
+    turn = UserTurn.stated(
+        "Kids are talking by the door.",
+        TurnEmotion.NEUTRAL,
+        0.5,
+        -1.0,
+        confidence=0.6,
         backend="example",
+        speech_start=0.2,
+        duration=1.6,
+        audio_duration=2.0,
     )
     if name in ("reply", "reply_small"):
         profile = "small" if name == "reply_small" else "full"

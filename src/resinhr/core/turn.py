@@ -93,6 +93,42 @@ class UserTurn:
         if self.duration < 0:
             raise ValueError(f"duration {self.duration} is negative")
 
+    @classmethod
+    def stated(
+        cls,
+        transcript: str,
+        emotion: Emotion,
+        valence: float = 0.0,
+        arousal: float = 0.0,
+        *,
+        confidence: float = 1.0,
+        backend: str,
+        speech_start: float = 0.0,
+        duration: float = 0.0,
+        audio_duration: float | None = None,
+        evidence: dict[str, Any] | None = None,
+    ) -> UserTurn:
+        """A turn whose words and emotion are given, not heard (typed text, a corpus line, a test or
+        benchmark): English, no word times, no prosody; the speech from ``speech_start`` for
+        ``duration`` s, in audio that ends with it unless ``audio_duration`` says otherwise."""
+        end = speech_start + duration
+        return cls(
+            transcript=transcript,
+            words=(),
+            language="en",
+            emotion=emotion,
+            emotion_confidence=confidence,
+            valence=valence,
+            arousal=arousal,
+            duration=duration,
+            speech_start=speech_start,
+            speech_end=end,
+            audio_duration=end if audio_duration is None else audio_duration,
+            prosody=None,
+            backend=backend,
+            evidence={} if evidence is None else evidence,
+        )
+
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready data: the enum as its name, an unmeasured value (NaN) as None."""
         d = _json_safe(asdict(self))

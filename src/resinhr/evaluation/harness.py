@@ -181,19 +181,11 @@ class Evaluator:
             for i, p in enumerate(utterance.reply)
         ]
         reply = Reply(segs, "given")
-        user = UserTurn(
-            transcript=utterance.user_prompt,
-            words=(),
-            language="en",
-            emotion=Emotion.parse(utterance.emotion),
-            emotion_confidence=1.0,
-            valence=utterance.valence,
-            arousal=utterance.arousal,
-            duration=0.0,
-            speech_start=0.0,
-            speech_end=0.0,
-            audio_duration=0.0,
-            prosody=None,
+        user = UserTurn.stated(
+            utterance.user_prompt,
+            Emotion.parse(utterance.emotion),
+            utterance.valence,
+            utterance.arousal,
             backend="corpus",
         )
         inputs = {

@@ -113,19 +113,12 @@ def text_turn(text: str, config: ResinConfig, hint: str = "give what the person 
     if not text.strip():
         raise ResinError("the user's text is empty", hint)
     fused = fuse(None, analyze_text(text, config.perception.fusion), config.perception.fusion)
-    return UserTurn(
-        transcript=" ".join(text.split()),
-        words=(),
-        language="en",
-        emotion=Emotion(fused.emotion.value),
-        emotion_confidence=float(fused.confidence),
-        valence=float(fused.valence),
-        arousal=float(fused.arousal),
-        duration=0.0,
-        speech_start=0.0,
-        speech_end=0.0,
-        audio_duration=0.0,
-        prosody=None,
+    return UserTurn.stated(
+        " ".join(text.split()),
+        Emotion(fused.emotion.value),
+        float(fused.valence),
+        float(fused.arousal),
+        confidence=float(fused.confidence),
         backend="text",
         evidence=fused.evidence,
     )
