@@ -475,6 +475,10 @@ class Report:
             out[name] = m
         return out
 
+    def uar_interval(self) -> tuple[float, float] | None:
+        """The 95 % bootstrap interval of the scored decisions' UAR (``uar_interval``)."""
+        return uar_interval([r["label"] for r in self.rows], [r["predicted"] for r in self.rows])
+
     def open_set(self) -> dict[str, Any]:
         """Accuracy, UAR, macro-F1 and recall of the turns' own seven-way decisions (UNKNOWN included)."""
         return class_metrics([r["label"] for r in self.rows], [r["open_predicted"] for r in self.rows])
@@ -500,7 +504,7 @@ class Report:
             "classes": None if self.classes is None else list(self.classes),
             "accuracy": self.accuracy,
             "uar": m["uar"],
-            "uar_95ci": uar_interval([r["label"] for r in self.rows], [r["predicted"] for r in self.rows]),
+            "uar_95ci": self.uar_interval(),
             "macro_f1": m["macro_f1"],
             "arousal_ordering": self.arousal_ordering,
             "valence_ordering": self.valence_ordering,
@@ -600,7 +604,7 @@ def format_report(report: Report) -> str:
     if report.classes is not None:
         lines.append(f"decided among the {len(report.classes)} classes {', '.join(report.classes)} (forced choice)")
     m = report.metrics()
-    ci = uar_interval([r["label"] for r in report.rows], [r["predicted"] for r in report.rows])
+    ci = report.uar_interval()
     ci_text = f" (95% CI {ci[0]:.3f}-{ci[1]:.3f}, clips resampled)" if ci else ""
     lines.append(
         f"accuracy: {_f(report.accuracy)}   UAR: {_f(m['uar'])}{ci_text}   macro-F1: {_f(m['macro_f1'])}   "
