@@ -129,10 +129,15 @@ def _reply_prompt(text: str, emotion: str = "HAPPY", valence: int = 7) -> list[d
 SCHEMA = reply_schema(3, emotion_words=False)
 
 
-def _fresh(llm: LlamaCppLLM, messages: list[dict[str, str]]) -> str:
+def _reset(llm: LlamaCppLLM) -> None:
+    """Empty the model's context: the next call evaluates its whole prompt (or restores a prefix)."""
     model = llm.load()
     with _LOCK:
         model.reset()
+
+
+def _fresh(llm: LlamaCppLLM, messages: list[dict[str, str]]) -> str:
+    _reset(llm)
     return llm.chat(messages, schema=SCHEMA, max_tokens=40, temperature=0.0).text
 
 
@@ -141,9 +146,7 @@ def test_a_speculated_prompt_that_is_sent_samples_at_once_and_writes_the_same():
     said = _reply_prompt("I passed my driving test today!")
     llm.warm([said])
     plain = _fresh(llm, said)
-    model = llm.load()
-    with _LOCK:
-        model.reset()
+    _reset(llm)
     ahead = llm.prefill(said)
     assert ahead is not None and ahead["speculated"] > 10  # the person's words, the static part restored
     r = llm.chat(said, schema=SCHEMA, max_tokens=40, temperature=0.0)
@@ -162,9 +165,7 @@ def test_a_speculation_on_other_words_is_rewound_to_the_common_prefix():
     final = _reply_prompt("I passed my driving test today, I am so happy!", valence=8)
     llm.warm([final])
     plain = _fresh(llm, final)
-    model = llm.load()
-    with _LOCK:
-        model.reset()
+    _reset(llm)
     ahead = llm.prefill(early)
     assert ahead is not None
     r = llm.chat(final, schema=SCHEMA, max_tokens=40, temperature=0.0)
